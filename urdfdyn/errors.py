@@ -1,0 +1,47 @@
+"""The error family of urdfdyn.
+
+Every error raised while reading user input is one of these classes, and its message is
+one line that names the file and the element (or the CSV row/column) at fault, e.g.::
+
+    robot.urdf: joint 'elbow': child link 'forearm' does not exist
+
+All are ``ValueError`` subclasses, so ``except ValueError`` also catches them.
+"""
+
+from __future__ import annotations
+
+
+class UrdfdynError(ValueError):
+    """Base class of every input error raised by urdfdyn."""
+
+
+class UrdfError(UrdfdynError):
+    """A URDF could not be turned into a model."""
+
+
+class UrdfSyntaxError(UrdfError):
+    """Not well-formed XML, a root element other than <robot>, or an unexpanded xacro file."""
+
+
+class UrdfStructureError(UrdfError):
+    """The kinematic tree is wrong: missing links, cycles, two parents, several roots,
+    duplicate names, a mimic joint whose driving joint does not exist."""
+
+
+class UrdfValueError(UrdfError):
+    """A number or attribute is invalid: NaN/inf, negative mass, an inertia tensor that is not
+    positive semidefinite, a zero joint axis, an unknown joint type, unparsable numbers."""
+
+
+class UnsupportedUrdfError(UrdfError):
+    """A valid URDF feature urdfdyn does not model yet (floating and planar joints)."""
+
+
+class TrajectoryError(UrdfdynError):
+    """A trajectory (CSV or arrays) is malformed: missing/duplicate columns, bad cells, NaN,
+    wrong shapes, non-increasing time."""
+
+
+class UrdfWarning(UserWarning):
+    """Loading succeeded but something is physically doubtful (e.g. an inertia tensor that
+    violates the triangle inequality). Also recorded in ``Model.warnings``."""
