@@ -1,0 +1,1 @@
+<!-- BROKEN: this file has a comment but no root element. -->
