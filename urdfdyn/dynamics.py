@@ -69,8 +69,8 @@ def joint_forces(
     theta_d: Array,
     theta_dd: Array,
     *,
-    base_velocity: ArrayLike = np.zeros(6),
-    base_acceleration: ArrayLike = np.zeros(6),
+    base_velocity: ArrayLike = (0.0,) * 6,
+    base_acceleration: ArrayLike = (0.0,) * 6,
 ) -> Array:
     """The Newton–Euler recursion over the moving joints of the tree.
 

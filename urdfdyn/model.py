@@ -83,7 +83,7 @@ class Joint:
     effort: float
     velocity: float
     mimic: Mimic | None
-    coordinate: int
+    coordinate: int  # index into q, or -1 for a coupled mimic joint
 
 
 @dataclass(frozen=True)
@@ -348,7 +348,7 @@ def build_model(
                 effort=j.effort,
                 velocity=j.velocity,
                 mimic=j.mimic,
-                coordinate=int(coordinate[i]),
+                coordinate=-1 if j.name in coupled else int(coordinate[i]),
             )
             for i, j in enumerate(moving)
         ),

@@ -57,7 +57,7 @@ def twist_vee(X: ArrayLike) -> Array:
 
 
 def rotation_about(axis: ArrayLike, theta: ArrayLike) -> Array:
-    """Rodrigues' formula ``exp(a^ theta)`` for a unit axis (..., 3) and angle (...) -> (..., 3, 3)."""
+    """Rodrigues' formula ``exp(a^ theta)``: unit axis (..., 3), angle (...) -> (..., 3, 3)."""
     a = np.asarray(axis, dtype=float)
     theta = np.asarray(theta, dtype=float)[..., None, None]
     A = hat(a)
@@ -101,7 +101,7 @@ def pose(R: ArrayLike, p: ArrayLike) -> Array:
 
 
 def rpy_to_matrix(rpy: ArrayLike) -> Array:
-    """URDF fixed-axis roll-pitch-yaw: ``R = Rz(yaw) Ry(pitch) Rx(roll)``; (..., 3) -> (..., 3, 3)."""
+    """URDF fixed-axis roll-pitch-yaw ``R = Rz(yaw) Ry(pitch) Rx(roll)``: (..., 3) -> (..., 3, 3)."""
     rpy = np.asarray(rpy, dtype=float)
     e = np.eye(3)
     return (

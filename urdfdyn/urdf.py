@@ -180,14 +180,15 @@ def check_rotational_inertia(inertia: np.ndarray, where: str) -> list[str]:
     """Raise if a rotational inertia (3, 3) is not positive semidefinite; return a warning if
     its principal moments violate the triangle inequality (real robots ship such links)."""
     moments = np.linalg.eigvalsh(inertia)
-    scale = max(float(np.max(np.abs(moments))), 1e-300)
-    if moments[0] < -1e-9 * scale:
+    # Rounding in the file's decimal digits: relative 1e-9, and 1e-12 kg m² absolute.
+    tolerance = float(np.max(np.abs(moments))) * 1e-9 + 1e-12
+    if moments[0] < -tolerance:
         raise UrdfValueError(
             f"{where}: <inertia> is not positive semidefinite "
             f"(principal moments {', '.join(f'{m:.6g}' for m in moments)})"
         )
     a, b, c = moments
-    if a + b < c - 1e-9 * scale:
+    if a + b < c - tolerance:
         return [
             f"{where}: <inertia> violates the triangle inequality (principal moments "
             f"{a:.6g} + {b:.6g} < {c:.6g}): physically impossible for a rigid body"
