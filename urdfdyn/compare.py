@@ -123,9 +123,10 @@ class PinocchioOracle:
         else:
             names = list(model.joint_names)
             self.S, self.offset = np.eye(model.nq), np.zeros(model.nq)
+        named_joints = zip(self.pin_model.names, self.pin_model.joints, strict=True)
         pin_names = [
             name
-            for name, joint in list(zip(self.pin_model.names, self.pin_model.joints, strict=True))[1:]
+            for name, joint in list(named_joints)[1:]  # [0] is the universe
             if joint.nv > 0 and "Mimic" not in joint.shortname()
         ]
         if sorted(pin_names) != sorted(names):

@@ -101,7 +101,7 @@ def pose(R: ArrayLike, p: ArrayLike) -> Array:
 
 
 def rpy_to_matrix(rpy: ArrayLike) -> Array:
-    """URDF fixed-axis roll-pitch-yaw ``R = Rz(yaw) Ry(pitch) Rx(roll)``: (..., 3) -> (..., 3, 3)."""
+    """URDF roll-pitch-yaw, ``R = Rz(yaw) Ry(pitch) Rx(roll)``: (..., 3) -> (..., 3, 3)."""
     rpy = np.asarray(rpy, dtype=float)
     e = np.eye(3)
     return (
