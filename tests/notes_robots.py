@@ -473,7 +473,9 @@ def planar_2dof_C(p: Planar2Params, q, qd):
 def planar_2dof_N_inplane(p: Planar2Params, q, g: float):
     """Gravity torque for gravity (0, -g, 0) in the base frame (in the arm's plane)."""
     c1, c12 = np.cos(q[:, 0]), np.cos(q[:, 0] + q[:, 1])
-    return g * np.stack([(p.m1 * p.r1 + p.m2 * p.l1) * c1 + p.m2 * p.r2 * c12, p.m2 * p.r2 * c12], 1)
+    return g * np.stack(
+        [(p.m1 * p.r1 + p.m2 * p.l1) * c1 + p.m2 * p.r2 * c12, p.m2 * p.r2 * c12], 1
+    )
 
 
 # --------------------------------------------------------------------------- 3-DoF elbow arm

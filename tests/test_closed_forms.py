@@ -18,11 +18,10 @@ not installed) to show that the templates and the closed forms themselves are ri
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 from pathlib import Path
 
+import notes_robots as nr  # tests/ is on pythonpath (pyproject.toml)
 import numpy as np
 import pytest
 
@@ -30,20 +29,6 @@ HERE = Path(__file__).resolve().parent
 ROBOTS = HERE.parent / "robots"
 TOL = 1e-12  # relative to the natural scale of the compared quantity
 N_STATES = 25
-
-
-def _load_helper():
-    # tests/ is not a package and pytest runs with --import-mode=importlib: load by path.
-    name = "urdfdyn_tests_notes_robots"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, HERE / "notes_robots.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name]
-
-
-nr = _load_helper()
 
 
 # --------------------------------------------------------------------------- backends
@@ -250,8 +235,11 @@ def test_pendulum_single_state_shape():
     q, qd, qdd = np.array([0.3]), np.array([0.2]), np.array([-1.7])
     tau = np.asarray(urdfdyn.inverse_dynamics(model, q, qd, qdd, gravity=(0, 0, -9.81)))
     assert tau.shape == (1,)
-    assert_close(tau[None], nr.pendulum_closed_form(p, q[None], qd[None], qdd[None], 9.81),
-                 "pendulum tau (single state)")
+    assert_close(
+        tau[None],
+        nr.pendulum_closed_form(p, q[None], qd[None], qdd[None], 9.81),
+        "pendulum tau (single state)",
+    )
 
 
 # --------------------------------------------------------------------------- planar 2-DoF arm
@@ -342,8 +330,9 @@ def check_elbow(dyn, p, rng, variant=None):
     # Coriolis from the Christoffel symbols of the closed-form M (analytic dM/dtheta)
     c = nr.christoffel_coriolis(nr.elbow_dM(p, q), qd)
     cscale = Mscale * 9.0
-    assert_close(coriolis_vector(dyn, q, qd), c, "elbow C qd (Christoffel of closed-form M)",
-                 cscale)
+    assert_close(
+        coriolis_vector(dyn, q, qd), c, "elbow C qd (Christoffel of closed-form M)", cscale
+    )
 
     tau = dyn.tau(q, qd, qdd, grav)
     expected = np.einsum("nij,nj->ni", M, qdd) + c + N
@@ -402,8 +391,7 @@ def check_spherical(dyn, p, rng, variant=None):
 
     tau_th, tau_ph = nr.spherical_closed_form(p, th, ph, thd, phd, thdd, phdd, g)
     expected = np.stack([tau_ph, tau_th], 1)
-    assert_close(dyn.tau(q, qd, qdd, grav), expected, "spherical tau",
-                 ml2 * 19.0 + p.m * g * p.l)
+    assert_close(dyn.tau(q, qd, qdd, grav), expected, "spherical tau", ml2 * 19.0 + p.m * g * p.l)
 
 
 @pytest.mark.parametrize(("seed", "use_variant"), CASES, ids=CASE_IDS)

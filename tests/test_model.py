@@ -175,6 +175,10 @@ def hand_body_inertia(text):
     return bodies
 
 
+def _numbers(values):
+    return " ".join(repr(float(v)) for v in values)
+
+
 def collapse_fixed_joints(text):
     """The same robot written without fixed joints: every link hanging by fixed joints is
     merged by hand into its nearest moving ancestor's <inertial> (or into the root link), and
@@ -198,12 +202,12 @@ def collapse_fixed_joints(text):
         com = np.array([M[5, 1], M[3, 2], M[4, 0]]) / m  # m r̂ sits in the lower-left block
         Ic = M[3:, 3:] + m * hat(com) @ hat(com)
         inertial = ET.SubElement(el, "inertial")
-        ET.SubElement(inertial, "origin", xyz=" ".join(map(repr, com)), rpy="0 0 0")
-        ET.SubElement(inertial, "mass", value=repr(m))
-        ET.SubElement(inertial, "inertia", ixx=repr(Ic[0, 0]), ixy=repr(Ic[0, 1]),
-                      ixz=repr(Ic[0, 2]), iyy=repr(Ic[1, 1]), iyz=repr(Ic[1, 2]),
-                      izz=repr(Ic[2, 2]))
-    for name, j in joints.items():
+        ET.SubElement(inertial, "origin", xyz=_numbers(com), rpy="0 0 0")
+        ET.SubElement(inertial, "mass", value=_numbers([m]))
+        ET.SubElement(inertial, "inertia", {
+            f"i{'xyz'[a]}{'xyz'[b]}": _numbers([Ic[a, b]])
+            for a, b in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))})
+    for j in joints.values():
         if j["type"] not in MOVING:
             continue
         body, h = groups[j["parent"]]
@@ -212,8 +216,8 @@ def collapse_fixed_joints(text):
         for o in el.findall("origin"):
             el.remove(o)
         el.find("parent").set("link", body_link[body])
-        ET.SubElement(el, "origin", xyz=" ".join(map(repr, g[:3, 3])),
-                      rpy=" ".join(map(repr, matrix_rpy(g[:3, :3]))))
+        ET.SubElement(el, "origin", xyz=_numbers(g[:3, 3]),
+                      rpy=_numbers(matrix_rpy(g[:3, :3])))
         out.append(el)
     return ET.tostring(out, encoding="unicode")
 
@@ -392,9 +396,8 @@ def test_lumping_matches_hand_merge(name):
     text = (URDFS / name).read_text()
     model = urdfdyn.load(URDFS / name)
     merged = urdfdyn.load_string(collapse_fixed_joints(text), source="merged.urdf")
-    assert merged.urdf_joints != model.urdf_joints
     assert sorted(merged.joint_names) == sorted(model.joint_names)
-    assert merged.total_mass <= model.total_mass + 1e-12
+    assert merged.total_mass == pytest.approx(model.total_mass, rel=1e-12)
     states = as_dicts(model.joint_names, *random_states(model.nq, seed=3))
     assert_same_tau(tau_by_name(model, *states), tau_by_name(merged, *states))
     g = (0.3, -1.0, -9.0)

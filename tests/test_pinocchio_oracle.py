@@ -2,7 +2,9 @@
 
 Each robot is loaded with mimic joints coupled and independent; for each, 50 random states
 (positions within limits, continuous joints past ±π, nonzero velocities and accelerations)
-and every quantity of ``urdfdyn.compare.QUANTITIES`` must agree to
+and every quantity of ``urdfdyn.compare.QUANTITIES`` (inverse dynamics with and without tool
+wrenches, mass matrix, Coriolis matrix, gravity, bias, forward dynamics, frame placements,
+LOCAL and WORLD frame Jacobians of every link, kinetic and potential energy) must agree to
 |ours − pin| ≤ 1e-9 (1 + |pin|) elementwise, joints matched by name.
 
 A URDF urdfdyn refuses is not skipped: it is listed in ``REFUSED`` with the error class, the
@@ -17,7 +19,7 @@ import pytest
 from robotdata import example_robot_urdfs
 
 import urdfdyn
-from urdfdyn.compare import TOLERANCE, compare_with_pinocchio, import_pinocchio
+from urdfdyn.compare import QUANTITIES, TOLERANCE, compare_with_pinocchio, import_pinocchio
 
 URDFS = example_robot_urdfs()
 N_EXAMPLE_ROBOT_URDFS = 69  # example-robot-data 6.0.0
@@ -43,6 +45,15 @@ REFUSED = {
         for name in ("tiago", "tiago_dual", "tiago_no_hand")
         for mimic in (True, False)
     },
+}
+
+
+# (relative path, mimic, quantity) -> note fragment, for a quantity that does not apply.
+NOT_APPLICABLE = {
+    ("romeo_description/urdf/romeo.urdf", mimic, "forward_dynamics"): (
+        "mass matrix is not positive definite"
+    )
+    for mimic in (True, False)
 }
 
 
@@ -77,7 +88,12 @@ def test_agrees_with_pinocchio(path, mimic):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", urdfdyn.UrdfWarning)
         report = compare_with_pinocchio(path, mimic=mimic, n_states=50, seed=7)
+    assert [r.name.split(" ")[0] for r in report.quantities] == list(QUANTITIES)
     for r in report.quantities:
+        expected_note = NOT_APPLICABLE.get((_relative(path), mimic, r.name))
+        if expected_note or r.note:
+            assert expected_note and expected_note in r.note, f"{r.name}: {r.note!r}"
+            continue
         assert r.max_rel <= TOLERANCE, (
             f"{_relative(path)} ({'coupled' if mimic else 'independent'}): {r.name} differs "
             f"from Pinocchio by {r.max_rel:.3e} (relative), {r.max_abs:.3e} (absolute)"

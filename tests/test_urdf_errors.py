@@ -130,7 +130,7 @@ def test_every_case_file_exists_and_is_documented():
 
 
 def test_xacro_message_mentions_xacro():
-    with pytest.raises(UrdfSyntaxError, match="(?i)xacro"):
+    with pytest.raises(UrdfSyntaxError, match=r"(?i)xacro"):
         urdfdyn.load(URDFS / "xacro_elements.urdf")
 
 

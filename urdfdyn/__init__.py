@@ -11,8 +11,15 @@ Pinocchio serves as the reference oracle (``urdfdyn.compare``, the ``pin`` extra
 never imports it.
 """
 
-from .dynamics import GRAVITY, inverse_dynamics
+from .dynamics import (
+    GRAVITY,
+    forward_dynamics,
+    gravity_forces,
+    inverse_dynamics,
+    nonlinear_effects,
+)
 from .errors import (
+    SingularMassMatrixError,
     TrajectoryError,
     UnsupportedUrdfError,
     UrdfdynError,
@@ -21,6 +28,24 @@ from .errors import (
     UrdfSyntaxError,
     UrdfValueError,
     UrdfWarning,
+)
+from .kinematics import (
+    body_jacobian,
+    frame_acceleration,
+    frame_pose,
+    frame_poses,
+    frame_velocity,
+    jacobians,
+    joint_poses,
+    spatial_jacobian,
+)
+from .lagrangian import (
+    christoffel_symbols,
+    coriolis_matrix,
+    kinetic_energy,
+    mass_matrix,
+    mass_matrix_derivative,
+    potential_energy,
 )
 from .model import Joint, Link, Mimic, Model
 from .urdf import load, load_string
@@ -33,6 +58,7 @@ __all__ = [
     "Link",
     "Mimic",
     "Model",
+    "SingularMassMatrixError",
     "TrajectoryError",
     "UnsupportedUrdfError",
     "UrdfError",
@@ -42,7 +68,24 @@ __all__ = [
     "UrdfWarning",
     "UrdfdynError",
     "__version__",
+    "body_jacobian",
+    "christoffel_symbols",
+    "coriolis_matrix",
+    "forward_dynamics",
+    "frame_acceleration",
+    "frame_pose",
+    "frame_poses",
+    "frame_velocity",
+    "gravity_forces",
     "inverse_dynamics",
+    "jacobians",
+    "joint_poses",
+    "kinetic_energy",
     "load",
     "load_string",
+    "mass_matrix",
+    "mass_matrix_derivative",
+    "nonlinear_effects",
+    "potential_energy",
+    "spatial_jacobian",
 ]

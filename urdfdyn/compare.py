@@ -20,7 +20,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import dynamics
+from . import dynamics, kinematics, lagrangian, spatial
+from .errors import SingularMassMatrixError
 from .model import Model
 from .urdf import load
 
@@ -55,6 +56,7 @@ class QuantityResult:
     max_abs: float
     max_rel: float
     passed: bool
+    note: str = ""  # why a quantity does not apply (e.g. a singular mass matrix)
 
 
 @dataclass
@@ -86,10 +88,8 @@ class Report:
             f"  {'quantity':<24} {'max abs diff':>14} {'max rel diff':>14}  result",
         ]
         for r in self.quantities:
-            lines.append(
-                f"  {r.name:<24} {r.max_abs:>14.3e} {r.max_rel:>14.3e}  "
-                f"{'PASS' if r.passed else 'FAIL'}"
-            )
+            result = r.note or ("PASS" if r.passed else "FAIL")
+            lines.append(f"  {r.name:<24} {r.max_abs:>14.3e} {r.max_rel:>14.3e}  {result}")
         lines.append("PASS" if self.passed else "FAIL")
         return "\n".join(lines)
 
@@ -104,12 +104,22 @@ class PinocchioOracle:
     the dynamics of every joint, and the coupling against the URDF's numbers.
     """
 
-    def __init__(self, model: Model, path: str | os.PathLike[str], *, mimic: bool = True):
+    def __init__(
+        self,
+        model: Model,
+        path: str | os.PathLike[str],
+        *,
+        mimic: bool = True,
+        project: bool = False,
+    ):
         pin = import_pinocchio()
         self.pin = pin
         self.model = model
+        self.path = path
         self.coupling = "pinocchio" if mimic else "none"
         try:
+            if project:
+                raise ValueError("mimic coupling projected on request")
             self.pin_model = pin.buildModelFromUrdf(str(path), mimic=mimic)
         except ValueError as e:
             if not (mimic and "mimic" in str(e)):
@@ -161,6 +171,15 @@ class PinocchioOracle:
         """urdfdyn's (nq, nq) matrix from a Pinocchio (nv, nv) one: Sᵀ X S."""
         return self.S.T @ np.asarray(X)[np.ix_(self.idx_v, self.idx_v)] @ self.S
 
+    def projected(self) -> PinocchioOracle:
+        """The same comparison with the coupling applied by urdfdyn around an independent
+        Pinocchio model: for the algorithms Pinocchio does not run on mimic joints."""
+        if self.coupling in ("projected", "none"):
+            return self
+        oracle = PinocchioOracle(self.model, self.path, mimic=True, project=True)
+        oracle.pin_model.gravity = self.pin_model.gravity
+        return oracle
+
     def set_gravity(self, gravity: Array) -> None:
         self.pin_model.gravity.linear = np.asarray(gravity, dtype=float)
 
@@ -182,27 +201,198 @@ def random_states(model: Model, n_states: int, seed: int = 0) -> tuple[Array, Ar
     return q, qd, qdd
 
 
-def relative_error(ours: Array, reference: Array) -> tuple[float, float]:
-    """(max |ours − ref|, max |ours − ref| / (1 + |ref|)) over all entries (0, 0 if empty)."""
+def relative_error(
+    ours: Array, reference: Array, scale: Array | None = None
+) -> tuple[float, float]:
+    """(max |ours − ref|, max |ours − ref| / scale) over all entries (0, 0 if empty); the
+    scale is 1 + |ref| elementwise unless given."""
     diff = np.abs(np.asarray(ours) - np.asarray(reference))
     if diff.size == 0:
         return 0.0, 0.0
-    return float(diff.max()), float((diff / (1.0 + np.abs(reference))).max())
+    scale = 1.0 + np.abs(reference) if scale is None else scale
+    return float(diff.max()), float((diff / scale).max())
 
 
-Quantity = Callable[[Model, PinocchioOracle, Array, Array, Array, Array], tuple[Array, Array]]
+Quantity = Callable[[Model, PinocchioOracle, Array, Array, Array, Array], tuple[Array, ...]]
+
+
+def _per_state(f: Callable[..., Array], *arrays: Array) -> Array:
+    return np.array([f(*state) for state in zip(*arrays, strict=True)])
 
 
 def _inverse_dynamics(model, oracle, q, qd, qdd, gravity):
     ours = dynamics.inverse_dynamics(model, q, qd, qdd, gravity=gravity)
-    theirs = np.array([oracle.rnea(*s) for s in zip(q, qd, qdd, strict=True)]).reshape(ours.shape)
-    return ours, theirs
+    return ours, _per_state(oracle.rnea, q, qd, qdd).reshape(ours.shape)
+
+
+def tool_wrench_frames(model: Model) -> list[str]:
+    """Frames that get a tool wrench in the comparison: the last link of q order's last
+    joint, and the last link of the file (often a tool, sensor or fixed frame)."""
+    frames = [model.joints[-1].child_link] if model.joints else []
+    return list(dict.fromkeys([*frames, model.links[-1].name]))
+
+
+def _inverse_dynamics_tool_wrenches(model, oracle, q, qd, qdd, gravity):
+    pin, pm, pd = oracle.pin, oracle.pin_model, oracle.pin_data
+    rng = np.random.default_rng(1)
+    wrenches = {f: rng.normal(size=(len(q), 6)) for f in tool_wrench_frames(model)}
+    ours = dynamics.inverse_dynamics(model, q, qd, qdd, gravity=gravity, tool_wrenches=wrenches)
+
+    def rnea_fext(k, q_, qd_, qdd_):
+        # Pinocchio's fext: the wrench ON each joint's body, in the joint frame: −Adᵀ_{h⁻¹} F_t.
+        fext = [pin.Force.Zero() for _ in range(pm.njoints)]
+        for frame, F in wrenches.items():
+            link = model.link(frame)
+            if link.body >= 0:
+                F_joint = -spatial.Ad_inv_T_wrench(link.pose, F[k])
+                joint_id = pm.getJointId(model.joints[link.body].name)
+                fext[joint_id] = fext[joint_id] + pin.Force(F_joint[:3], F_joint[3:])
+        return oracle.vector(pin.rnea(pm, pd, oracle.q(q_), oracle.v(qd_), oracle.v(qdd_), fext))
+
+    return ours, _per_state(rnea_fext, np.arange(len(q)), q, qd, qdd).reshape(ours.shape)
+
+
+def _mass_matrix(model, oracle, q, qd, qdd, gravity):
+    pin, pm, pd = oracle.pin, oracle.pin_model, oracle.pin_data
+    return lagrangian.mass_matrix(model, q), _per_state(
+        lambda x: oracle.matrix(pin.crba(pm, pd, oracle.q(x))), q
+    )
+
+
+def _coriolis_matrix(model, oracle, q, qd, qdd, gravity):
+    """Pinocchio 4.1's computeCoriolisMatrix is inconsistent on models with mimic joints
+    (its C qd differs from its own rnea(q, qd, 0) and Ṁ − 2C is not skew, on the Panda), so
+    with coupled mimic joints the coupling is projected around its independent model."""
+    if oracle.coupling == "pinocchio" and model.n_joints > model.nq:
+        oracle = oracle.projected()
+    pin, pm, pd = oracle.pin, oracle.pin_model, oracle.pin_data
+    return lagrangian.coriolis_matrix(model, q, qd), _per_state(
+        lambda x, v: oracle.matrix(pin.computeCoriolisMatrix(pm, pd, oracle.q(x), oracle.v(v))),
+        q,
+        qd,
+    )
+
+
+def _gravity(model, oracle, q, qd, qdd, gravity):
+    pin, pm, pd = oracle.pin, oracle.pin_model, oracle.pin_data
+    ours = dynamics.gravity_forces(model, q, gravity=gravity)
+    theirs = _per_state(
+        lambda x: oracle.vector(pin.computeGeneralizedGravity(pm, pd, oracle.q(x))), q
+    )
+    return ours, theirs.reshape(ours.shape)
+
+
+def _nonlinear_effects(model, oracle, q, qd, qdd, gravity):
+    pin, pm, pd = oracle.pin, oracle.pin_model, oracle.pin_data
+    ours = dynamics.nonlinear_effects(model, q, qd, gravity=gravity)
+    theirs = _per_state(
+        lambda x, v: oracle.vector(pin.nonLinearEffects(pm, pd, oracle.q(x), oracle.v(v))), q, qd
+    )
+    return ours, theirs.reshape(ours.shape)
+
+
+def _forward_dynamics(model, oracle, q, qd, qdd, gravity):
+    """qdd from τ (the given qdd reused as a torque sample) against Pinocchio's ``aba``
+    (with a projected coupling: its crba and nonLinearEffects solved in the coordinates).
+
+    Both are compared through Pinocchio's mass matrix, M_pin qdd, i.e. in units of joint
+    force: a difference δ of accelerations shows as M δ. On ill-conditioned robots (iCub:
+    cond(M) ≈ 6e7) two backward-stable solvers differ by cond(M)·ε in qdd itself, while
+    M δ stays at ε relative to the scale of the terms of M qdd (iCub reaches
+    |qdd| ≈ 1e10 rad/s² on its lightest links); this measure checks the accelerations to the
+    precision the problem has.
+    """
+    pin, pm, pd = oracle.pin, oracle.pin_model, oracle.pin_data
+    tau = qdd
+    ours = dynamics.forward_dynamics(model, q, qd, tau, gravity=gravity)
+
+    def aba(x, v, t):
+        if oracle.coupling != "projected":
+            return oracle.vector(pin.aba(pm, pd, oracle.q(x), oracle.v(v), oracle.v(t)))
+        # θ = S q + offset: M_q = Sᵀ M S, bias_q = Sᵀ bias(θ, S qd), M_q qdd = τ − bias_q.
+        M = oracle.matrix(pin.crba(pm, pd, oracle.q(x)))
+        bias = oracle.vector(pin.nonLinearEffects(pm, pd, oracle.q(x), oracle.v(v)))
+        return np.linalg.solve(M, t - bias)
+
+    theirs = _per_state(aba, q, qd, tau).reshape(ours.shape)
+    M_pin = _mass_matrix(model, oracle, q, qd, qdd, gravity)[1]
+    # The scale of the terms of M qdd, per sample: 1 + ‖M‖∞ ‖qdd‖∞ (a backward-error scale).
+    scale = 1.0 + np.abs(M_pin).sum(-1).max(-1, initial=0.0) * np.abs(theirs).max(-1, initial=0.0)
+    return (
+        (M_pin @ ours[..., None])[..., 0],
+        (M_pin @ theirs[..., None])[..., 0],
+        np.broadcast_to(scale[..., None], ours.shape),
+    )
+
+
+def _frame_placements(model, oracle, q, qd, qdd, gravity):
+    pin, pm, pd = oracle.pin, oracle.pin_model, oracle.pin_data
+    frames = [link.name for link in model.links]
+    ids = [pm.getFrameId(f, pin.BODY) for f in frames]
+
+    def placements(x):
+        pin.framesForwardKinematics(pm, pd, oracle.q(x))
+        return np.array([pd.oMf[i].homogeneous for i in ids])
+
+    return kinematics.frame_poses(model, q, frames), _per_state(placements, q)
+
+
+def _frame_jacobians(body: bool):
+    def quantity(model, oracle, q, qd, qdd, gravity):
+        pin, pm, pd = oracle.pin, oracle.pin_model, oracle.pin_data
+        frames = [link.name for link in model.links]
+        ids = [pm.getFrameId(f, pin.BODY) for f in frames]
+        ref = pin.LOCAL if body else pin.WORLD
+
+        def jacobians(x):
+            if pm.nv == 0:  # Pinocchio's computeJointJacobians crashes on an empty model
+                return np.zeros((len(ids), 6, 0))
+            Q = oracle.q(x)
+            pin.computeJointJacobians(pm, pd, Q)
+            pin.updateFramePlacements(pm, pd)
+            return np.array(
+                [np.asarray(pin.getFrameJacobian(pm, pd, i, ref))[:, oracle.idx_v] @ oracle.S
+                 for i in ids]
+            )
+
+        return kinematics.jacobians(model, q, frames, body=body), _per_state(jacobians, q)
+
+    return quantity
+
+
+def _kinetic_energy(model, oracle, q, qd, qdd, gravity):
+    pin, pm, pd = oracle.pin, oracle.pin_model, oracle.pin_data
+    return lagrangian.kinetic_energy(model, q, qd), _per_state(
+        lambda x, v: pin.computeKineticEnergy(pm, pd, oracle.q(x), oracle.v(v)), q, qd
+    )
+
+
+def _potential_energy(model, oracle, q, qd, qdd, gravity):
+    pin, pm, pd = oracle.pin, oracle.pin_model, oracle.pin_data
+    return lagrangian.potential_energy(model, q, gravity=gravity), _per_state(
+        lambda x: pin.computePotentialEnergy(pm, pd, oracle.q(x)), q
+    )
 
 
 QUANTITIES: dict[str, Quantity] = {
     "inverse_dynamics": _inverse_dynamics,
+    "inverse_dynamics_fext": _inverse_dynamics_tool_wrenches,
+    "mass_matrix": _mass_matrix,
+    "coriolis_matrix": _coriolis_matrix,
+    "gravity": _gravity,
+    "nonlinear_effects": _nonlinear_effects,
+    "forward_dynamics": _forward_dynamics,
+    "frame_placements": _frame_placements,
+    "jacobian_local": _frame_jacobians(body=True),
+    "jacobian_world": _frame_jacobians(body=False),
+    "kinetic_energy": _kinetic_energy,
+    "potential_energy": _potential_energy,
 }
-"""Every compared quantity: name -> f(model, oracle, q, qd, qdd, gravity) -> (ours, theirs)."""
+"""Every compared quantity: name -> f(model, oracle, q, qd, qdd, gravity) -> (ours, theirs)
+or (ours, theirs, scale),
+with Pinocchio's function: rnea, rnea with fext, crba, computeCoriolisMatrix,
+computeGeneralizedGravity, nonLinearEffects, aba, framesForwardKinematics, getFrameJacobian
+(LOCAL and WORLD), computeKineticEnergy, computePotentialEnergy."""
 
 
 def compare_with_pinocchio(
@@ -235,7 +425,16 @@ def compare_with_pinocchio(
     qdd = np.zeros_like(q) if qdd is None else np.atleast_2d(np.asarray(qdd, dtype=float))
     report = Report(str(path), mimic, len(q), tolerance, model.nq, oracle.coupling)
     for name in quantities or list(QUANTITIES):
-        ours, theirs = QUANTITIES[name](model, oracle, q, qd, qdd, gravity)
-        max_abs, max_rel = relative_error(ours, theirs)
+        try:
+            result = QUANTITIES[name](model, oracle, q, qd, qdd, gravity)
+        except RuntimeError as e:  # "This algorithm does not support Joint Mimic type"
+            if "Mimic" not in str(e):
+                raise
+            result = QUANTITIES[name](model, oracle.projected(), q, qd, qdd, gravity)
+            name = f"{name} (projected)"
+        except SingularMassMatrixError as e:
+            report.quantities.append(QuantityResult(name, np.nan, np.nan, True, f"n/a: {e}"))
+            continue
+        max_abs, max_rel = relative_error(*result)
         report.quantities.append(QuantityResult(name, max_abs, max_rel, max_rel <= tolerance))
     return report

@@ -8,12 +8,15 @@ joints of the tree.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import TrajectoryError
+from .errors import SingularMassMatrixError, TrajectoryError
+from .kinematics import forward_pass
 from .model import Model
-from .spatial import Ad_inv_T_wrench, Ad_inv_twist, ad_T, bracket, exp_twist
+from .spatial import Ad_inv_T_wrench, ad_T
 
 Array = NDArray[np.float64]
 
@@ -27,6 +30,7 @@ def inverse_dynamics(
     qd: ArrayLike,
     qdd: ArrayLike,
     gravity: ArrayLike = GRAVITY,
+    tool_wrenches: Mapping[str, ArrayLike] | None = None,
 ) -> Array:
     """Joint forces ``tau`` that produce accelerations ``qdd`` at state ``(q, qd)``.
 
@@ -34,6 +38,11 @@ def inverse_dynamics(
     N·m for revolute and continuous joints, N for prismatic ones. ``gravity`` (3,) is in the
     root link frame. With coupled mimic joints each mimic joint's force is projected onto its
     driving coordinate (``tau_ref += multiplier * tau_mimic``).
+
+    ``tool_wrenches`` maps link frame names to the wrench F_t = (f, m) (6,) or (..., 6) that
+    the frame **exerts on its environment**, in the frame's own axes, about its origin; it
+    adds J_tᵀ F_t to tau. Pinocchio's ``fext`` is the opposite sign: the wrench applied *on*
+    a body (by the environment), in the joint frame.
 
     >>> import urdfdyn, numpy as np
     >>> m = urdfdyn.load_string('''<robot name="p"><link name="base"/>
@@ -51,6 +60,7 @@ def inverse_dynamics(
         model.joint_rates(qd),
         model.joint_rates(qdd),
         base_acceleration=base_acceleration(gravity),
+        tool_wrenches=tool_wrenches,
     )
     return model.coordinate_forces(tau)
 
@@ -71,48 +81,97 @@ def joint_forces(
     *,
     base_velocity: ArrayLike = (0.0,) * 6,
     base_acceleration: ArrayLike = (0.0,) * 6,
+    tool_wrenches: Mapping[str, ArrayLike] | None = None,
 ) -> Array:
     """The Newton–Euler recursion over the moving joints of the tree.
 
     ``theta, theta_d, theta_dd`` (..., n) are positions, velocities and accelerations of
     every moving joint (coupled mimic joints included). ``base_velocity`` V₀ and
-    ``base_acceleration`` V̇₀ are body twists of the root frame (6,) or (..., 6). Returns the
-    joint forces τᵢ = ξᵢᵀ Fᵢ (..., n).
+    ``base_acceleration`` V̇₀ are body twists of the root frame (6,) or (..., 6).
+    ``tool_wrenches`` maps link frames to the wrench (..., 6) that frame exerts on its
+    environment, in that frame's axes about its origin. Returns τᵢ = ξᵢᵀ Fᵢ (..., n).
     """
     xi, M, parent = model.joint_twist, model.body_inertia, model.joint_parent
-    n = model.n_joints
-    batch = theta.shape[:-1]
-    V0 = np.broadcast_to(np.asarray(base_velocity, dtype=float), (*batch, 6))
-    Vd0 = np.broadcast_to(np.asarray(base_acceleration, dtype=float), (*batch, 6))
+    fp = forward_pass(model, theta, theta_d, theta_dd, base_velocity, base_acceleration)
+    g, V, Vd = fp.g, fp.V, fp.Vd
 
-    g: list[Array] = [np.empty(0)] * n  # g_{λ(i),i}(θᵢ), pose of Cᵢ in C_λ(i)
-    V: list[Array] = [np.empty(0)] * n  # body twist of Cᵢ
-    Vd: list[Array] = [np.empty(0)] * n  # its derivative
-    F: list[Array] = [np.empty(0)] * n  # wrench of link λ(i) on link i, in Cᵢ
-
-    # Forward recursion, i = 1..n.
-    for i in range(n):
-        p = parent[i]
-        V_p, Vd_p = (V0, Vd0) if p < 0 else (V[p], Vd[p])
-        xi_theta_d = xi[i] * theta_d[..., i, None]
-        # g_{λ(i),i} = g_{λ(i),i}(0) exp(ξ̂ᵢ θᵢ)
-        g[i] = model.joint_home[i] @ exp_twist(xi[i], theta[..., i])
-        # Vᵢ = Ad_{g⁻¹} V_λ(i) + ξᵢ θ̇ᵢ
-        V_carried = Ad_inv_twist(g[i], V_p)
-        V[i] = V_carried + xi_theta_d
-        # V̇ᵢ = ξᵢ θ̈ᵢ + Ad_{g⁻¹} V̇_λ(i) − ad_{ξᵢθ̇ᵢ} (Ad_{g⁻¹} V_λ(i))
-        Vd[i] = xi[i] * theta_dd[..., i, None] + Ad_inv_twist(g[i], Vd_p)
-        Vd[i] = Vd[i] - bracket(xi_theta_d, V_carried)
-        # Fᵢ starts as Mᵢ V̇ᵢ − adᵀ_{Vᵢ} Mᵢ Vᵢ; the children's wrenches are added below.
-        F[i] = (M[i] @ Vd[i][..., None])[..., 0] - ad_T(V[i], (M[i] @ V[i][..., None])[..., 0])
+    # Fᵢ = Mᵢ V̇ᵢ − adᵀ_{Vᵢ} Mᵢ Vᵢ, the wrench of link λ(i) on link i in Cᵢ, before children.
+    F = [
+        (M[i] @ Vd[i][..., None])[..., 0] - ad_T(V[i], (M[i] @ V[i][..., None])[..., 0])
+        for i in range(model.n_joints)
+    ]
+    # A tool wrench is one more child of its link's body: F_b += Adᵀ_{h⁻¹} F_t.
+    for frame, F_t in (tool_wrenches or {}).items():
+        link = model.link(frame)
+        if link.body >= 0:
+            F[link.body] = F[link.body] + Ad_inv_T_wrench(link.pose, np.asarray(F_t, float))
 
     # Backward recursion, i = n..1: τᵢ = ξᵢᵀ Fᵢ, and F_λ(i) += Adᵀ_{g⁻¹_{λ(i),i}} Fᵢ.
-    tau = np.empty((*batch, n))
-    for i in reversed(range(n)):
+    tau = np.empty((*theta.shape[:-1], model.n_joints))
+    for i in reversed(range(model.n_joints)):
         tau[..., i] = F[i] @ xi[i]
         if parent[i] >= 0:
             F[parent[i]] = F[parent[i]] + Ad_inv_T_wrench(g[i], F[i])
     return tau
+
+
+def gravity_forces(model: Model, q: ArrayLike, gravity: ArrayLike = GRAVITY) -> Array:
+    """N(θ) = ∂V/∂θ (..., nq): the joint forces that hold the robot still against gravity."""
+    (q,) = batch_states(model, q=q)
+    zero = np.zeros_like(q)
+    return inverse_dynamics(model, q, zero, zero, gravity=gravity)
+
+
+def nonlinear_effects(
+    model: Model, q: ArrayLike, qd: ArrayLike, gravity: ArrayLike = GRAVITY
+) -> Array:
+    """The bias C(q, qd) qd + N(q) (..., nq) (Pinocchio's ``nonLinearEffects``)."""
+    q, qd = batch_states(model, q=q, qd=qd)
+    return inverse_dynamics(model, q, qd, np.zeros_like(q), gravity=gravity)
+
+
+def forward_dynamics(
+    model: Model,
+    q: ArrayLike,
+    qd: ArrayLike,
+    tau: ArrayLike,
+    gravity: ArrayLike = GRAVITY,
+    tool_wrenches: Mapping[str, ArrayLike] | None = None,
+) -> Array:
+    """qdd (..., nq) solving M(q) qdd = tau − C(q, qd) qd − N(q) (− J_tᵀ F_t), by Cholesky."""
+    from .lagrangian import mass_matrix
+
+    q, qd, tau = batch_states(model, q=q, qd=qd, tau=tau)
+    bias = inverse_dynamics(
+        model, q, qd, np.zeros_like(q), gravity=gravity, tool_wrenches=tool_wrenches
+    )
+    M = mass_matrix(model, q)
+    try:
+        L = np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        massless = [n for n, d in zip(model.joint_names, np.min(np.diagonal(M, 0, -2, -1)
+                    .reshape(-1, model.nq), axis=0), strict=True) if d <= 0.0]
+        raise SingularMassMatrixError(
+            f"model '{model.name}': the mass matrix is not positive definite, forward dynamics "
+            f"is undefined (joints moving no mass: {', '.join(massless[:6]) or 'none'}"
+            f"{', ...' if len(massless) > 6 else ''})"
+        ) from None
+    return cholesky_solve(L, tau - bias)
+
+
+def cholesky_solve(L: Array, b: Array) -> Array:
+    """x (..., n) with L Lᵀ x = b, L (..., n, n) lower triangular: forward then back
+    substitution, batched (an O(n²) loop over rows, vectorized over the batch)."""
+    n = L.shape[-1]
+    y = np.empty(np.broadcast_shapes(L.shape[:-1], b.shape))
+    for i in range(n):
+        y[..., i] = (b[..., i] - np.sum(L[..., i, :i] * y[..., :i], axis=-1)) / L[..., i, i]
+    x = y
+    for i in reversed(range(n)):
+        x[..., i] = (y[..., i] - np.sum(L[..., i + 1 :, i] * x[..., i + 1 :], axis=-1)) / L[
+            ..., i, i
+        ]
+    return x
 
 
 def batch_states(model: Model, **arrays: ArrayLike) -> list[Array]:

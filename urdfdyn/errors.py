@@ -42,6 +42,11 @@ class TrajectoryError(UrdfdynError):
     wrong shapes, non-increasing time."""
 
 
+class SingularMassMatrixError(UrdfdynError):
+    """The mass matrix is singular (joints that move no mass), so forward dynamics is
+    undefined; the message names the joints."""
+
+
 class UrdfWarning(UserWarning):
     """Loading succeeded but something is physically doubtful (e.g. an inertia tensor that
     violates the triangle inequality). Also recorded in ``Model.warnings``."""

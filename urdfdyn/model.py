@@ -237,7 +237,11 @@ def build_model(
 
     roots = [link.name for link in links if link.name not in parent_joint]
     if not roots:
-        raise UrdfStructureError(f"{source}: the joints form a cycle: no link is the root")
+        cycle = ", ".join(f"'{link.name}'" for link in links[:6])
+        raise UrdfStructureError(
+            f"{source}: the joints form a cycle: every link has a parent, so none is the root "
+            f"(links {cycle}{', ...' if len(links) > 6 else ''})"
+        )
     if len(roots) > 1:
         raise UrdfStructureError(
             f"{source}: more than one root link ({', '.join(repr(r) for r in roots[:5])}): "
@@ -245,27 +249,26 @@ def build_model(
         )
     root = roots[0]
 
-    # Depth-first walk from the root. Each link is attached to a body (moving joint or -1)
-    # at a pose in that body's frame; a moving joint starts a new body.
+    # Depth-first (preorder) walk from the root, joint by joint. Each link is attached to a
+    # body (moving joint, or -1 for the fixed base) at a pose in that body's frame; a moving
+    # joint starts a new body.
     moving: list[JointSpec] = []
     joint_parent: list[int] = []
     joint_home: list[np.ndarray] = []
     link_body: dict[str, int] = {root: -1}
     link_pose: dict[str, np.ndarray] = {root: np.eye(4)}
-    stack = [root]
+    stack = list(reversed(children[root]))
     while stack:
-        link_name = stack.pop()
-        body, pose = link_body[link_name], link_pose[link_name]
-        for j in children[link_name]:
-            pose_child = pose @ j.origin
-            if j.type in MOVING_TYPES:
-                joint_parent.append(body)
-                joint_home.append(pose_child)
-                moving.append(j)
-                link_body[j.child], link_pose[j.child] = len(moving) - 1, np.eye(4)
-            else:
-                link_body[j.child], link_pose[j.child] = body, pose_child
-        stack.extend(j.child for j in reversed(children[link_name]))
+        j = stack.pop()
+        body, pose_child = link_body[j.parent], link_pose[j.parent] @ j.origin
+        if j.type in MOVING_TYPES:
+            joint_parent.append(body)
+            joint_home.append(pose_child)
+            moving.append(j)
+            link_body[j.child], link_pose[j.child] = len(moving) - 1, np.eye(4)
+        else:
+            link_body[j.child], link_pose[j.child] = body, pose_child
+        stack.extend(reversed(children[j.child]))
     unreached = [name_ for name_ in link_by_name if name_ not in link_body]
     if unreached:
         raise UrdfStructureError(

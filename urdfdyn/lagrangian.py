@@ -1,0 +1,126 @@
+"""The Lagrangian view (SPEC §5): mass matrix, its derivative, Christoffel symbols, Coriolis
+matrix and energies, computed in the root (spatial) frame.
+
+With g_{0i} the pose of joint frame C_i, the spatial joint twists Sᵢ = Ad_{g_{0i}} ξᵢ and the
+composite spatial inertias Icᵢ = Σ_{l in subtree(i)} Ad⁻ᵀ_{g_{0l}} M_l Ad⁻¹_{g_{0l}}
+(accumulated from the leaves) give Property 2 as
+
+    M_ij = Sᵢᵀ Ic_j S_j          for i = j or i an ancestor of j (zero between branches),
+
+and its derivative follows from ∂Sᵢ/∂θ_k = [S_k, Sᵢ] and ∂M^s_l/∂θ_k = −ad_{S_k}ᵀ M^s_l −
+M^s_l ad_{S_k} (k carrying i, resp. l): for i carrying j,
+
+    ∂M_ij/∂θ_k = [Sᵢ, S_k]ᵀ Ic_j S_j                          (k after i, k carrying j)
+               + [Sᵢ, S_k]ᵀ Ic_k S_j + Sᵢᵀ Ic_k [S_j, S_k]     (k strictly below j)
+
+and zero otherwise — analytic, no finite differences. All of it is in joint space (θ, n
+joints) and mapped to coordinates q by the coupling S: M_q = Sᵀ M S, ∂M_q/∂q = Sᵀ(∂M/∂θ S)S.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .dynamics import GRAVITY, batch_states
+from .kinematics import ancestry, forward_pass, joint_poses, spatial_joint_twists
+from .model import Model
+from .spatial import adjoint, bracket, inverse
+
+Array = NDArray[np.float64]
+
+
+def _spatial_terms(model: Model, q: Array) -> tuple[Array, Array]:
+    """S (..., n, 6) spatial joint twists and Ic (..., n, 6, 6) composite spatial inertias."""
+    g0 = joint_poses(model, q)
+    S = spatial_joint_twists(model, g0)
+    X = adjoint(inverse(g0))  # Ad_{g_{0i}⁻¹}
+    # M^s_i = Ad_{g_{0i}⁻¹}ᵀ Mᵢ Ad_{g_{0i}⁻¹}: each body's inertia in the root frame.
+    Ic = np.swapaxes(X, -1, -2) @ model.body_inertia @ X
+    # Composite inertias, from the leaves inward: Ic_λ(i) += Icᵢ.
+    for i in reversed(range(model.n_joints)):
+        p = model.joint_parent[i]
+        if p >= 0:
+            Ic[..., p, :, :] += Ic[..., i, :, :]
+    return S, Ic
+
+
+def mass_matrix(model: Model, q: ArrayLike) -> Array:
+    """M(q) (..., nq, nq), symmetric positive definite, by Property 2 with composite
+    inertias: O(n²) per sample, zero blocks between branches of the tree."""
+    (q,) = batch_states(model, q=q)
+    S, Ic = _spatial_terms(model, q)
+    carries = ancestry(model)
+    # U_ij = Sᵢᵀ Ic_j S_j where i carries j; M = U + Uᵀ − diag(U).
+    P = (Ic @ S[..., None])[..., 0]
+    U = np.where(carries, S @ np.swapaxes(P, -1, -2), 0.0)
+    M_theta = U + np.swapaxes(U, -1, -2) - U * np.eye(model.n_joints)
+    C = model.coordinate_matrix
+    return C.T @ M_theta @ C
+
+
+def mass_matrix_derivative(model: Model, q: ArrayLike) -> Array:
+    """dM (..., nq, nq, nq) with dM[..., i, j, k] = ∂M_ij/∂q_k (analytic)."""
+    (q,) = batch_states(model, q=q)
+    n = model.n_joints
+    S, Ic = _spatial_terms(model, q)
+    A = ancestry(model)  # A[a, b]: a carries b
+    not_same = ~np.eye(n, dtype=bool)
+    # Brackets B[i, k] = [Sᵢ, S_k]; P_j = Ic_j S_j; Q[k, j] = Ic_k S_j.
+    B = bracket(S[..., :, None, :], S[..., None, :, :])
+    P = (Ic @ S[..., None])[..., 0]
+    Q = np.einsum("...kxy,...jy->...kjx", Ic, S)
+    # Term 1: [Sᵢ, S_k]ᵀ Ic_j S_j, for i carrying k (k ≠ i) and k carrying j.
+    T1 = np.einsum("...ikx,...jx->...ijk", B, P)
+    mask1 = A[:, :, None] & A[:, None, :] & np.swapaxes(A, 0, 1)[None, :, :] & not_same[:, None, :]
+    # Term 2: [Sᵢ, S_k]ᵀ Ic_k S_j + Sᵢᵀ Ic_k [S_j, S_k], for k strictly below j.
+    T2a = np.einsum("...ikx,...kjx->...ijk", B, Q)
+    T2 = T2a + np.swapaxes(T2a, -3, -2)
+    mask2 = A[:, :, None] & (A & not_same)[None, :, :]
+    # Only i carrying j was computed; the rest follows by symmetry of M.
+    dU = np.where(mask1, T1, 0.0) + np.where(mask2, T2, 0.0)
+    dM = dU + np.swapaxes(dU, -3, -2) - dU * np.eye(n)[:, :, None]
+    C = model.coordinate_matrix
+    return np.einsum("ia,jb,kc,...ijk->...abc", C, C, C, dM, optimize=True)
+
+
+def christoffel_symbols(model: Model, q: ArrayLike) -> Array:
+    """Γ (..., nq, nq, nq): Γ_ijk = ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_kj/∂q_i)."""
+    dM = mass_matrix_derivative(model, q)
+    # dM[i, j, k] + dM[i, k, j] − dM[j, k, i]
+    return 0.5 * (dM + np.swapaxes(dM, -1, -2) - np.moveaxis(dM, -1, -3))
+
+
+def coriolis_matrix(model: Model, q: ArrayLike, qd: ArrayLike) -> Array:
+    """C(q, qd) (..., nq, nq), C_ij = Σ_k Γ_ijk qd_k: the Christoffel Coriolis matrix, for
+    which Ṁ − 2C is skew-symmetric (Pinocchio's ``computeCoriolisMatrix``)."""
+    q, qd = batch_states(model, q=q, qd=qd)
+    return np.einsum("...ijk,...k->...ij", christoffel_symbols(model, q), qd)
+
+
+def kinetic_energy(model: Model, q: ArrayLike, qd: ArrayLike) -> Array:
+    """T = ½ qdᵀ M qd = Σᵢ ½ Vᵢᵀ Mᵢ Vᵢ (...), from the body twists."""
+    q, qd = batch_states(model, q=q, qd=qd)
+    fp = forward_pass(model, model.joint_positions(q), model.joint_rates(qd))
+    T = np.zeros(q.shape[:-1])
+    for i in range(model.n_joints):
+        T += 0.5 * np.sum(fp.V[i] * (model.body_inertia[i] @ fp.V[i][..., None])[..., 0], -1)
+    return T
+
+
+def potential_energy(model: Model, q: ArrayLike, gravity: ArrayLike = GRAVITY) -> Array:
+    """V = Σᵢ mᵢ g hᵢ = −Σᵢ mᵢ gᵀ cᵢ (...), cᵢ the centre of mass of body i in the root frame
+    (bodies of the fixed base excluded, as in Pinocchio)."""
+    (q,) = batch_states(model, q=q)
+    g = np.asarray(gravity, dtype=float)
+    mass = model.body_inertia[:, 0, 0]
+    # The inertia's block m r̂ gives the first moment m r of each body in its joint frame.
+    first_moment = np.stack(
+        [model.body_inertia[:, 5, 1], model.body_inertia[:, 3, 2], model.body_inertia[:, 4, 0]],
+        axis=-1,
+    )
+    g0 = joint_poses(model, q)
+    moment_root = (g0[..., :3, :3] @ first_moment[:, :, None])[..., 0] + mass[:, None] * g0[
+        ..., :3, 3
+    ]
+    return -np.sum(moment_root @ g, axis=-1)

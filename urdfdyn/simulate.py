@@ -1,0 +1,191 @@
+"""Fixed-step simulation: integrate M(q) q̈ = τ − C(q, q̇) q̇ − N(q) from an initial state.
+
+Each step calls :func:`urdfdyn.dynamics.forward_dynamics` (Cholesky of the mass matrix, never
+an explicit inverse). Two integrators:
+
+- ``"rk4"``: the classical 4th-order Runge–Kutta method on the state x = (q, q̇);
+- ``"semi_implicit_euler"``: q̇_{k+1} = q̇_k + dt q̈_k, then q_{k+1} = q_k + dt q̇_{k+1}
+  (1st order; cheaper, one forward-dynamics call per step).
+
+The time grid is t_k = k dt, k = 0..N (no accumulated round-off: t is computed as k·dt).
+The torque is either
+
+- an array ``tau`` (N, nq): **zero-order hold**, row k acts on the whole interval
+  [t_k, t_{k+1}) (every RK4 stage of step k uses row k); N, the number of steps, is
+  ``len(tau)``; or
+- a callable ``tau(t, q, qd) -> (nq,)``: a continuous-time torque law, evaluated at every
+  RK4 stage (t_k, t_k + dt/2, t_k + dt) and at the samples, so a smooth law keeps RK4's 4th
+  order; ``n_steps`` gives N.
+
+>>> import urdfdyn, numpy as np
+>>> m = urdfdyn.load_string('''<robot name="p"><link name="base"/>
+...   <link name="bob"><inertial><origin xyz="0 0 -2"/><mass value="3"/>
+...     <inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link>
+...   <joint name="swing" type="continuous"><parent link="base"/><child link="bob"/>
+...     <axis xyz="1 0 0"/></joint></robot>''')
+>>> traj = simulate(m, [0.0], [0.0], np.full((100, 1), 12.0), 0.01, gravity=(0, 0, 0))
+>>> traj.t.shape, traj.q.shape, round(float(traj.q[-1, 0]), 12)   # θ = ½ (τ / m l²) t²
+((101,), (101, 1), 0.5)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .dynamics import GRAVITY, batch_states, forward_dynamics
+from .errors import TrajectoryError
+from .model import Model
+
+Array = NDArray[np.float64]
+
+TorqueLaw = Callable[[float, Array, Array], ArrayLike]
+"""tau(t, q (nq,), qd (nq,)) -> (nq,) joint forces at time t and state (q, qd)."""
+
+METHODS = ("rk4", "semi_implicit_euler")
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A simulated trajectory on the grid t_k = k dt, k = 0..N (read-only arrays).
+
+    - ``t`` (N+1,): sample times, s;
+    - ``q``, ``qd`` (N+1, nq): positions and velocities at t_k, in ``model.joint_names``
+      order (row 0 is the initial state);
+    - ``qdd`` (N+1, nq): forward dynamics at each sample, q̈_k = FD(q_k, q̇_k, τ_k), with τ_k
+      the torque row k (the last row N reuses row N−1, the torque held until t_N) or
+      ``tau(t_k, q_k, qd_k)`` for a torque law;
+    - ``tau`` (N+1, nq): the τ_k used for ``qdd`` (so that ID(q, qd, qdd) = tau row by row).
+    """
+
+    t: Array
+    q: Array
+    qd: Array
+    qdd: Array
+    tau: Array
+
+
+def simulate(
+    model: Model,
+    q0: ArrayLike,
+    qd0: ArrayLike,
+    tau: ArrayLike | TorqueLaw,
+    dt: float,
+    *,
+    n_steps: int | None = None,
+    method: str = "rk4",
+    gravity: ArrayLike = GRAVITY,
+) -> Trajectory:
+    """Integrate the equations of motion from (q0, qd0) (nq,) each, with a fixed step ``dt``.
+
+    ``tau``: (N, nq) torque rows, zero-order hold (row k on [t_k, t_{k+1})), or a callable
+    ``tau(t, q, qd) -> (nq,)`` evaluated at every stage (then ``n_steps`` = N is required).
+    ``method``: ``"rk4"`` or ``"semi_implicit_euler"`` (see the module docstring).
+    ``gravity`` (3,): in the root link frame. Returns a :class:`Trajectory` of N+1 samples.
+
+    Raises :class:`~urdfdyn.errors.TrajectoryError` for a bad shape, a non-finite value, a
+    non-positive ``dt``, or a state that becomes non-finite (the step is too large), and
+    :class:`~urdfdyn.errors.SingularMassMatrixError` if the mass matrix is singular.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    dt = float(dt)
+    if not (np.isfinite(dt) and dt > 0.0):
+        raise TrajectoryError(f"dt must be a positive finite number, got {dt!r}")
+    q0, qd0 = batch_states(model, q0=q0, qd0=qd0)
+    if q0.shape != (model.nq,):
+        raise TrajectoryError(f"q0, qd0: one state (nq,) = ({model.nq},) expected, got {q0.shape}")
+
+    torque = _torque_source(model, tau, n_steps)
+    N = torque.n_steps
+    t = np.arange(N + 1) * dt  # t_k = k dt exactly, not a running sum
+    q = np.empty((N + 1, model.nq))
+    qd = np.empty((N + 1, model.nq))
+    q[0], qd[0] = q0, qd0
+
+    def accel(k: int, s: float, qs: Array, qds: Array) -> Array:
+        """q̈ at time s = t_k + (stage offset) of step k."""
+        return forward_dynamics(model, qs, qds, torque(k, s, qs, qds), gravity=gravity)
+
+    for k in range(N):
+        qk, qdk, tk = q[k], qd[k], t[k]
+        if method == "rk4":
+            # Classical RK4 on ẋ = (q̇, q̈(q, q̇)): four forward-dynamics calls per step.
+            a1 = accel(k, tk, qk, qdk)
+            q2, qd2 = qk + 0.5 * dt * qdk, qdk + 0.5 * dt * a1
+            a2 = accel(k, tk + 0.5 * dt, q2, qd2)
+            q3, qd3 = qk + 0.5 * dt * qd2, qdk + 0.5 * dt * a2
+            a3 = accel(k, tk + 0.5 * dt, q3, qd3)
+            q4, qd4 = qk + dt * qd3, qdk + dt * a3
+            a4 = accel(k, tk + dt, q4, qd4)
+            q[k + 1] = qk + dt / 6.0 * (qdk + 2.0 * qd2 + 2.0 * qd3 + qd4)
+            qd[k + 1] = qdk + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        else:
+            # Semi-implicit (symplectic) Euler: velocity first, then position with the new one.
+            qd[k + 1] = qdk + dt * accel(k, tk, qk, qdk)
+            q[k + 1] = qk + dt * qd[k + 1]
+        if not (np.all(np.isfinite(q[k + 1])) and np.all(np.isfinite(qd[k + 1]))):
+            raise TrajectoryError(
+                f"simulation of '{model.name}' diverged at step {k + 1} (t = {t[k + 1]:g} s) "
+                f"with {method}, dt = {dt:g}: reduce dt"
+            )
+
+    # Samples: τ_k (row k, the last row held at t_N; or the law at (t_k, q_k, q̇_k)), q̈_k.
+    tau_s = torque.samples(t, q, qd)
+    qdd = forward_dynamics(model, q, qd, tau_s, gravity=gravity)
+    return Trajectory(*(_readonly(a) for a in (t, q, qd, qdd, tau_s)))
+
+
+@dataclass(frozen=True)
+class _TorqueSource:
+    """τ for step k at time s and state (q, qd): a row of a table or a torque law."""
+
+    n_steps: int
+    table: Array | None
+    law: TorqueLaw | None
+    nq: int
+
+    def __call__(self, k: int, s: float, q: Array, qd: Array) -> Array:
+        if self.table is not None:
+            return self.table[k]  # zero-order hold over [t_k, t_{k+1})
+        return self._evaluate(s, q, qd)
+
+    def _evaluate(self, s: float, q: Array, qd: Array) -> Array:
+        assert self.law is not None
+        out = np.asarray(self.law(s, q.copy(), qd.copy()), dtype=float)
+        if out.shape != (self.nq,) or not np.all(np.isfinite(out)):
+            raise TrajectoryError(
+                f"tau({s:g}, q, qd) must return {self.nq} finite numbers, got "
+                f"shape {out.shape}" + ("" if out.shape != (self.nq,) else f": {out}")
+            )
+        return out
+
+    def samples(self, t: Array, q: Array, qd: Array) -> Array:
+        """(N+1, nq) τ_k at every sample (the table's last row repeated for t_N)."""
+        if self.table is not None:
+            return np.concatenate([self.table, self.table[-1:]], axis=0)
+        return np.array([self._evaluate(tk, qk, qdk) for tk, qk, qdk in zip(t, q, qd, strict=True)])
+
+
+def _torque_source(model: Model, tau: ArrayLike | TorqueLaw, n_steps: int | None) -> _TorqueSource:
+    if callable(tau):
+        if n_steps is None or int(n_steps) != n_steps or n_steps < 1:
+            raise TrajectoryError(
+                f"a torque law tau(t, q, qd) needs n_steps, a positive integer; got {n_steps!r}"
+            )
+        return _TorqueSource(int(n_steps), None, tau, model.nq)
+    (table,) = batch_states(model, tau=tau)
+    if table.ndim != 2 or len(table) < 1:
+        raise TrajectoryError(f"tau: expected shape (N, nq) with N ≥ 1, got {table.shape}")
+    if n_steps is not None and n_steps != len(table):
+        raise TrajectoryError(f"n_steps = {n_steps} but tau has {len(table)} rows")
+    return _TorqueSource(len(table), np.ascontiguousarray(table), None, model.nq)
+
+
+def _readonly(a: Array) -> Array:
+    a = np.ascontiguousarray(a, dtype=float)
+    a.setflags(write=False)
+    return a

@@ -1,0 +1,831 @@
+"""Trajectory CSV files: reading, streaming, differentiation, writing.
+
+The input format (the contract the ``urdfdyn inverse`` command documents):
+
+* A header row, then one row per sample. Columns may come in any order; whitespace
+  around cells and CRLF line ends are accepted; the file is UTF-8 (a BOM is allowed).
+  Fields may be quoted (``"..."``) as in RFC 4180, but a field cannot span lines.
+* ``t``: optional, time in seconds.
+* ``q_J`` for every coordinate ``J`` of the model (``model.joint_names``): required,
+  rad (revolute, continuous; continuous joints are a plain angle, any value) or m
+  (prismatic).
+* ``qd_J`` and ``qdd_J``: optional; each group is all-or-none across the joints. A missing
+  group is derived by differentiating the previous level with respect to ``t``
+  (:func:`gradient`: second order accurate on non-uniform spacing, central differences
+  inside, second order one-sided differences at the ends), which needs ``t`` strictly
+  increasing and at least 3 rows.
+* A column ``q_X``/``qd_X``/``qdd_X`` whose ``X`` is no joint, a fixed joint or a coupled
+  mimic joint is an error. A column name is ``(level, J)`` when it equals ``prefix + J``;
+  the prefixes ``q_``, ``qd_``, ``qdd_`` differ at their second or third character, so a
+  name has exactly one reading (``qd_x`` is qd of ``x``; q of joint ``d_x`` is ``q_d_x``).
+* Every other column is ignored (:attr:`Layout.ignored`); its cells are not checked.
+* Blank lines at the very end of the file are ignored; anywhere else they are an error.
+
+Every problem raises :class:`urdfdyn.errors.TrajectoryError` with a one-line message naming the
+file and the line (1 = the header) and column, e.g.::
+
+    traj.csv: line 17, column 'q_elbow': 'abc' is not a number
+
+Files are read in chunks (:func:`iter_chunks`), so memory does not grow with the file's
+length; the result of the differentiation does not depend on the chunk size (bit for bit).
+"""
+
+from __future__ import annotations
+
+import csv
+import difflib
+import io
+import itertools
+import os
+import tempfile
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any, Protocol, TextIO
+
+import numpy as np
+
+from urdfdyn.errors import TrajectoryError
+
+__all__ = [
+    "DEFAULT_CHUNK_ROWS",
+    "Chunk",
+    "Layout",
+    "Trajectory",
+    "atomic_output",
+    "format_rows",
+    "gradient",
+    "iter_chunks",
+    "output_header",
+    "read_columns",
+    "read_trajectory",
+    "write_csv",
+]
+
+DEFAULT_CHUNK_ROWS = 16384
+"""Rows parsed (and handed to one batched dynamics call) at a time."""
+
+_PREFIXES = (("qdd_", 2), ("qd_", 1), ("q_", 0))
+_LEVEL_PREFIX = ("q_", "qd_", "qdd_")
+# Rows of look-ahead and look-behind the chunked differentiation keeps (see _Differentiator).
+_LAG = 3
+
+
+class ModelLike(Protocol):
+    """What this module needs of a model: :class:`urdfdyn.Model` satisfies it.
+
+    ``joint_names`` is required; ``joints`` (with ``name``, ``coordinate``, ``mimic``) and
+    ``urdf_joints`` (``(name, type, parent_link, child_link)``) are used, when present, to
+    explain why a column naming a fixed or coupled mimic joint is rejected.
+    """
+
+    joint_names: Sequence[str]
+
+
+# --------------------------------------------------------------------------------------------
+# Header
+
+
+@dataclass(frozen=True)
+class Layout:
+    """How the columns of a trajectory CSV map onto a model (the result of the header).
+
+    Column indices are 0-based positions in a row. ``qd``/``qdd`` are ``None`` when the group
+    is absent and will be derived.
+    """
+
+    path: str
+    """The file name, as given (used in messages)."""
+    header: tuple[str, ...]
+    """The column names, whitespace stripped."""
+    joint_names: tuple[str, ...]
+    """The model's coordinates, the order of the q/qd/qdd arrays."""
+    t: int | None
+    q: tuple[int, ...]
+    qd: tuple[int, ...] | None
+    qdd: tuple[int, ...] | None
+    ignored: tuple[str, ...]
+    """Names of the columns that are not used, in file order."""
+    header_bytes: int
+    """Size of the header line in bytes (where the data starts)."""
+
+    @property
+    def ncols(self) -> int:
+        """Number of fields every row must have."""
+        return len(self.header)
+
+    @property
+    def derives(self) -> bool:
+        """True when qd or qdd has to be derived from ``t``."""
+        return self.qd is None or self.qdd is None
+
+    @property
+    def used(self) -> tuple[int, ...]:
+        """The parsed columns in array order: t (if any), q, qd (if any), qdd (if any)."""
+        cols: list[int] = [] if self.t is None else [self.t]
+        cols += self.q
+        cols += self.qd or ()
+        cols += self.qdd or ()
+        return tuple(cols)
+
+    def describe(self, col: int) -> str:
+        """``column 'name'`` for messages."""
+        return f"column {self.header[col]!r}"
+
+
+def _fixed_and_mimic(model: Any) -> tuple[set[str], dict[str, str], set[str]]:
+    """(fixed joint names, {coupled mimic joint: description}, every URDF joint name)."""
+    fixed: set[str] = set()
+    every: set[str] = set(model.joint_names)
+    for j in getattr(model, "urdf_joints", ()) or ():
+        name, jtype = j[0], j[1]
+        every.add(name)
+        if jtype == "fixed":
+            fixed.add(name)
+    mimic: dict[str, str] = {}
+    for j in getattr(model, "joints", ()) or ():
+        every.add(j.name)
+        m = getattr(j, "mimic", None)
+        if m is not None and getattr(j, "coordinate", 0) < 0:
+            mimic[j.name] = (
+                f"joint {j.name!r} is a coupled mimic of {m.joint!r} "
+                f"(multiplier {m.multiplier:g}, offset {m.offset:g}); "
+                f"give only the columns of {m.joint!r}"
+            )
+    return fixed, mimic, every
+
+
+def _split_header(path: str, raw: bytes) -> list[str]:
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raw = raw[3:]
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise TrajectoryError(f"{path}: line 1: not valid UTF-8 ({e.reason})") from None
+    text = text.rstrip("\r\n")
+    if not text.strip():
+        raise TrajectoryError(f"{path}: line 1: the header row is empty")
+    try:
+        fields = next(csv.reader([text], strict=True))
+    except csv.Error as e:
+        raise TrajectoryError(f"{path}: line 1: malformed header ({e})") from None
+    return [f.strip() for f in fields]
+
+
+def _parse_header(path: str, names: list[str], model: ModelLike, header_bytes: int) -> Layout:
+    joint_names = tuple(model.joint_names)
+    fixed, mimic, every = _fixed_and_mimic(model)
+    coord = {n: i for i, n in enumerate(joint_names)}
+
+    seen: dict[str, int] = {}
+    for i, name in enumerate(names):
+        if name == "":
+            raise TrajectoryError(f"{path}: line 1, column {i + 1}: empty column name")
+        if name in seen:
+            raise TrajectoryError(
+                f"{path}: line 1: duplicate column {name!r} (columns {seen[name] + 1} and {i + 1})"
+            )
+        seen[name] = i
+
+    t_col: int | None = None
+    groups: list[dict[int, int]] = [{}, {}, {}]  # level -> {coordinate: column}
+    ignored: list[str] = []
+    for i, name in enumerate(names):
+        if name == "t":
+            t_col = i
+            continue
+        readings = [
+            (level, name[len(p):])
+            for p, level in _PREFIXES
+            if name.startswith(p) and name[len(p):] in every
+        ]
+        where = f"{path}: line 1, column {name!r}"
+        if len(readings) > 1:  # pragma: no cover - impossible: no prefix is another's start
+            alts = " and ".join(
+                f"{_LEVEL_PREFIX[lv][:-1]} of joint {j!r}" for lv, j in readings
+            )
+            raise TrajectoryError(f"{where}: ambiguous, it can mean {alts}")
+        if not readings:
+            if any(name.startswith(p) for p, _ in _PREFIXES):
+                prefix = next(p for p, _ in _PREFIXES if name.startswith(p))
+                guess = difflib.get_close_matches(name[len(prefix):], joint_names, n=1)
+                hint = f" (did you mean {prefix + guess[0]!r}?)" if guess else ""
+                raise TrajectoryError(f"{where}: no joint named {name[len(prefix):]!r}{hint}")
+            ignored.append(name)
+            continue
+        level, joint = readings[0]
+        if joint in fixed:
+            raise TrajectoryError(f"{where}: joint {joint!r} is fixed and has no coordinate")
+        if joint in mimic:
+            raise TrajectoryError(f"{where}: {mimic[joint]}")
+        if joint not in coord:  # pragma: no cover - a joint neither moving, fixed nor mimic
+            raise TrajectoryError(f"{where}: joint {joint!r} is not a coordinate of the model")
+        groups[level][coord[joint]] = i
+
+    def missing(level: int) -> list[str]:
+        return [
+            f"{_LEVEL_PREFIX[level] + j!r}" for k, j in enumerate(joint_names)
+            if k not in groups[level]
+        ]
+
+    gone = missing(0)
+    if gone:
+        s = "s" if len(gone) > 1 else ""
+        raise TrajectoryError(f"{path}: line 1: missing column{s} {', '.join(gone)}")
+    cols: list[tuple[int, ...] | None] = [tuple(groups[0][k] for k in range(len(joint_names)))]
+    for level in (1, 2):
+        if not groups[level]:
+            cols.append(None)
+            continue
+        gone = missing(level)
+        if gone:
+            p = _LEVEL_PREFIX[level]
+            raise TrajectoryError(
+                f"{path}: line 1: {p}* columns must be given for every joint or none; "
+                f"missing {', '.join(gone)}"
+            )
+        cols.append(tuple(groups[level][k] for k in range(len(joint_names))))
+
+    layout = Layout(
+        path=path, header=tuple(names), joint_names=joint_names, t=t_col, q=cols[0],
+        qd=cols[1], qdd=cols[2], ignored=tuple(ignored), header_bytes=header_bytes,
+    )
+    if layout.derives and t_col is None and joint_names:
+        need = " and ".join(
+            _LEVEL_PREFIX[lv] + "*" for lv, c in ((1, layout.qd), (2, layout.qdd)) if c is None
+        )
+        raise TrajectoryError(
+            f"{path}: line 1: no 't' column, so {need} cannot be derived "
+            f"(add a 't' column or the {need} columns)"
+        )
+    return layout
+
+
+def _open(path: str | os.PathLike[str]) -> io.BufferedReader:
+    name = os.fspath(path)
+    try:
+        return open(name, "rb")  # the callers close it
+    except FileNotFoundError:
+        raise TrajectoryError(f"{name}: no such file") from None
+    except IsADirectoryError:
+        raise TrajectoryError(f"{name}: is a directory, not a CSV file") from None
+    except OSError as e:
+        raise TrajectoryError(f"{name}: cannot read ({e.strerror or e})") from None
+
+
+def _read_header(path: str, fb: io.BufferedReader, model: ModelLike) -> Layout:
+    try:
+        raw = fb.readline()
+    except OSError as e:  # e.g. EISDIR on some platforms
+        raise TrajectoryError(f"{path}: cannot read ({e.strerror or e})") from None
+    if not raw:
+        raise TrajectoryError(f"{path}: the file is empty")
+    if not raw.strip() and not any(line.strip() for line in fb):
+        raise TrajectoryError(f"{path}: the file is empty (only blank lines)")
+    return _parse_header(path, _split_header(path, raw), model, len(raw))
+
+
+def read_columns(path: str | os.PathLike[str], model: ModelLike) -> Layout:
+    """Read and check the header of the trajectory CSV ``path`` against ``model``.
+
+    Returns the :class:`Layout` (which column is t, q_J, qd_J, qdd_J; which are ignored).
+    Raises :class:`~urdfdyn.errors.TrajectoryError` for a missing or empty file, duplicate
+    columns, a ``q_``/``qd_``/``qdd_`` column naming no coordinate, a missing ``q_`` column,
+    a partial ``qd_``/``qdd_`` group, or derivatives to derive without a ``t`` column.
+    """
+    name = os.fspath(path)
+    with _open(name) as fb:
+        return _read_header(name, fb, model)
+
+
+# --------------------------------------------------------------------------------------------
+# Cells
+
+
+def _cell_value(cell: str) -> float | None:
+    """The number in ``cell`` or None; accepts exactly what numpy.loadtxt accepts."""
+    s = cell.strip()
+    if not s or not s.isascii() or "_" in s:
+        return None
+    try:
+        return float(s)
+    except ValueError:
+        return None
+
+
+def _cell_problem(cell: str) -> str | None:
+    s = cell.strip()
+    if not s:
+        return "empty cell"
+    v = _cell_value(s)
+    if v is None:
+        return f"{s!r} is not a number"
+    if not np.isfinite(v):
+        return f"{s!r} is not a finite number"
+    return None
+
+
+@dataclass
+class _Raw:
+    first_line: int
+    values: np.ndarray  # (n, len(layout.used))
+    t_text: list[str] | None
+    bytes_done: int
+
+
+class _Reader:
+    """Parses the data rows of one file chunk by chunk (after the header)."""
+
+    def __init__(self, layout: Layout, fb: io.BufferedReader, chunk_rows: int) -> None:
+        self.layout = layout
+        self.fb = fb
+        self.chunk_rows = chunk_rows
+        self.path = layout.path
+        self.used = layout.used
+        self.next_line = 2
+        self.blank_line: int | None = None  # first of trailing blank lines seen so far
+        self.rows = 0
+
+    def _decode(self, raw: list[bytes], first: int) -> list[str]:
+        try:
+            return [b.decode("utf-8") for b in raw]
+        except UnicodeDecodeError:
+            for i, b in enumerate(raw):
+                try:
+                    b.decode("utf-8")
+                except UnicodeDecodeError as e:
+                    raise TrajectoryError(
+                        f"{self.path}: line {first + i}: not valid UTF-8 ({e.reason})"
+                    ) from None
+            raise  # pragma: no cover
+
+    def _fields(self, line: str, quoted: bool) -> list[str]:
+        if not quoted:
+            return line.split(",")
+        try:
+            return next(csv.reader([line.rstrip("\r\n")], strict=True), [""])
+        except csv.Error as e:
+            raise TrajectoryError(f"{self.path}: line ?: malformed quoting ({e})") from None
+
+    def _bad_row(self, lines: list[str], first: int, quoted: bool) -> int:
+        """Index of the first line whose field count is wrong (-1 if none)."""
+        ncols = self.layout.ncols
+        for i, line in enumerate(lines):
+            try:
+                n = len(self._fields(line, quoted))
+            except TrajectoryError as e:
+                raise TrajectoryError(str(e).replace("line ?", f"line {first + i}")) from None
+            if n != ncols or not line.strip():
+                return i
+        return -1
+
+    def _trim_blank_tail(self, lines: list[str], first: int, quoted: bool) -> list[str]:
+        """Check field counts; return ``lines`` without trailing blank lines (remembered)."""
+        if self.blank_line is not None:
+            if any(line.strip() for line in lines):
+                raise TrajectoryError(f"{self.path}: line {self.blank_line}: empty line")
+            return []
+        ncols = self.layout.ncols
+        if quoted:
+            bad = self._bad_row(lines, first, quoted)
+        else:
+            counts = [line.count(",") for line in lines]
+            ok = counts.count(ncols - 1) == len(counts)
+            if ok and ncols == 1:
+                ok = all(line.strip() for line in lines)
+            bad = -1 if ok else self._bad_row(lines, first, quoted)
+        if bad < 0:
+            return lines
+        if not lines[bad].strip():
+            rest = lines[bad:]
+            if not any(line.strip() for line in rest):
+                self.blank_line = first + bad
+                return lines[:bad]
+            raise TrajectoryError(f"{self.path}: line {first + bad}: empty line")
+        n = len(self._fields(lines[bad], quoted))
+        raise TrajectoryError(
+            f"{self.path}: line {first + bad}: {n} field{'s' if n != 1 else ''}, "
+            f"expected {ncols} like the header"
+        )
+
+    def _locate(self, lines: list[str], first: int, quoted: bool) -> TrajectoryError:
+        """The error for the first bad cell (in file order) of ``lines``."""
+        used = sorted(self.used)
+        for i, line in enumerate(lines):
+            cells = self._fields(line, quoted)
+            for c in used:
+                problem = _cell_problem(cells[c])
+                if problem:
+                    return TrajectoryError(
+                        f"{self.path}: line {first + i}, {self.layout.describe(c)}: {problem}"
+                    )
+        return TrajectoryError(  # pragma: no cover - loadtxt and _cell_value disagree
+            f"{self.path}: lines {first}-{first + len(lines) - 1}: unreadable numbers"
+        )
+
+    def _parse(self, lines: list[str], first: int, quoted: bool) -> tuple[np.ndarray, list | None]:
+        used = self.used
+        n = len(lines)
+        if not quoted:
+            try:
+                values = np.loadtxt(
+                    lines, delimiter=",", usecols=used, dtype=np.float64, comments=None,
+                    ndmin=2,
+                ) if used else np.empty((n, 0))
+            except ValueError:
+                raise self._locate(lines, first, quoted) from None
+            if values.shape != (n, len(used)):  # pragma: no cover - defensive
+                raise self._locate(lines, first, quoted)
+            ti = self.layout.t
+            t_text = None if ti is None else [ln.split(",", ti + 1)[ti].strip() for ln in lines]
+        else:
+            rows = [self._fields(line, quoted) for line in lines]
+            values = np.empty((n, len(used)))
+            for i, cells in enumerate(rows):
+                for k, c in enumerate(used):
+                    v = _cell_value(cells[c])
+                    if v is None:
+                        raise self._locate(lines[i:i + 1], first + i, quoted)
+                    values[i, k] = v
+            ti = self.layout.t
+            t_text = None if ti is None else [cells[ti].strip() for cells in rows]
+        if not np.isfinite(values).all():
+            i = int(np.argwhere(~np.isfinite(values))[0][0])
+            raise self._locate(lines[i:i + 1], first + i, quoted)
+        return values, t_text
+
+    def __iter__(self) -> Iterator[_Raw]:
+        fb = self.fb
+        while True:
+            raw = list(itertools.islice(fb, self.chunk_rows))
+            if not raw:
+                return
+            first = self.next_line
+            self.next_line += len(raw)
+            lines = self._decode(raw, first)
+            quoted = any('"' in line for line in lines)
+            lines = self._trim_blank_tail(lines, first, quoted)
+            if not lines:
+                continue
+            values, t_text = self._parse(lines, first, quoted)
+            self.rows += len(lines)
+            yield _Raw(first, values, t_text, fb.tell())
+
+
+# --------------------------------------------------------------------------------------------
+# Differentiation
+
+
+def gradient(f: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """d f / d t along axis 0, second order accurate on non-uniform spacing.
+
+    Central differences inside and second order one-sided differences at both ends: the
+    formulas of ``numpy.gradient(f, t, axis=0, edge_order=2)`` for non-uniform ``t``. (For
+    exactly uniform ``t`` numpy switches to the algebraically equal uniform formula, so the
+    two can differ in the last bits; this function always uses the general one, which makes
+    the result of every row depend only on the rows around it, hence chunk-independent.)
+
+    ``f``: (N, ...) with N >= 3; ``t``: (N,) strictly increasing.
+
+    >>> t = np.array([0.0, 0.5, 1.5, 3.0])
+    >>> gradient(t**2, t)
+    array([0., 1., 3., 6.])
+    """
+    f = np.asarray(f, dtype=np.float64)
+    t = np.asarray(t, dtype=np.float64)
+    n = f.shape[0]
+    if n < 3 or t.shape != (n,):
+        raise TrajectoryError(f"gradient needs at least 3 samples and t of shape ({n},)")
+    shape = (-1,) + (1,) * (f.ndim - 1)
+    dx = np.diff(t)
+    out = np.empty_like(f)
+    dx1 = dx[:-1]
+    dx2 = dx[1:]
+    a = (-(dx2) / (dx1 * (dx1 + dx2))).reshape(shape)
+    b = ((dx2 - dx1) / (dx1 * dx2)).reshape(shape)
+    c = (dx1 / (dx2 * (dx1 + dx2))).reshape(shape)
+    out[1:-1] = a * f[:-2] + b * f[1:-1] + c * f[2:]
+    dx1, dx2 = dx[0], dx[1]
+    a0 = -(2.0 * dx1 + dx2) / (dx1 * (dx1 + dx2))
+    b0 = (dx1 + dx2) / (dx1 * dx2)
+    c0 = -dx1 / (dx2 * (dx1 + dx2))
+    out[0] = a0 * f[0] + b0 * f[1] + c0 * f[2]
+    dx1, dx2 = dx[-2], dx[-1]
+    a1 = (dx2) / (dx1 * (dx1 + dx2))
+    b1 = -(dx2 + dx1) / (dx1 * dx2)
+    c1 = (2.0 * dx2 + dx1) / (dx2 * (dx1 + dx2))
+    out[-1] = a1 * f[-3] + b1 * f[-2] + c1 * f[-1]
+    return out
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """Consecutive rows of a trajectory, every array in model coordinate order.
+
+    Iterating gives ``(t, q, qd, qdd)``, so ``for t, q, qd, qdd in iter_chunks(...)`` works.
+    """
+
+    t: np.ndarray | None
+    """(N,) seconds, or None if the file has no t column."""
+    q: np.ndarray
+    """(N, nq) positions."""
+    qd: np.ndarray
+    """(N, nq) velocities (read or derived)."""
+    qdd: np.ndarray
+    """(N, nq) accelerations (read or derived)."""
+    t_text: list[str] | None
+    """The t cells exactly as written in the file (whitespace stripped), or None."""
+    first_line: int
+    """Line number of the first row (the header is line 1)."""
+    bytes_done: int
+    """Bytes of the file read so far (for progress reports)."""
+
+    def __iter__(self) -> Iterator[np.ndarray | None]:
+        return iter((self.t, self.q, self.qd, self.qdd))
+
+    @property
+    def n_rows(self) -> int:
+        """Number of rows N."""
+        return int(self.q.shape[0])
+
+
+class _Differentiator:
+    """Turns raw chunks into chunks with qd/qdd filled, derived where needed.
+
+    Row i of a derivative of a derivative depends on rows i-2..i+2 (i-3..i+3 near the file's
+    ends, through the one-sided formulas), so each window holds _LAG already-emitted rows of
+    context before the rows to emit and rows are emitted _LAG rows behind what has been read;
+    every value is then computed by the same arithmetic as on the whole file.
+    """
+
+    def __init__(self, layout: Layout) -> None:
+        self.layout = layout
+        nq = len(layout.joint_names)
+        it = 0 if layout.t is None else 1
+        self.sl_q = slice(it, it + nq)
+        k = it + nq
+        self.sl_qd: slice | None = None
+        if layout.qd is not None:
+            self.sl_qd = slice(k, k + nq)
+            k += nq
+        self.sl_qdd: slice | None = None if layout.qdd is None else slice(k, k + nq)
+
+    def split(self, raw: _Raw) -> Chunk:
+        v = raw.values
+        t = v[:, 0].copy() if self.layout.t is not None else None
+        q = v[:, self.sl_q]
+        assert self.sl_qd is not None and self.sl_qdd is not None
+        return Chunk(t, q, v[:, self.sl_qd], v[:, self.sl_qdd], raw.t_text, raw.first_line,
+                     raw.bytes_done)
+
+    def _check_t(self, t: np.ndarray, t_text: list[str], first_line: int) -> None:
+        bad = np.flatnonzero(np.diff(t) <= 0)
+        if bad.size:
+            i = int(bad[0]) + 1
+            path = self.layout.path
+            raise TrajectoryError(
+                f"{path}: line {first_line + i}, column 't': t = {t_text[i]} is not greater "
+                f"than t = {t_text[i - 1]} on line {first_line + i - 1} (t must be strictly "
+                f"increasing to derive the missing qd_*/qdd_* columns)"
+            )
+
+    def _derive(self, t: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q = v[:, self.sl_q]
+        qd = v[:, self.sl_qd] if self.sl_qd is not None else gradient(q, t)
+        qdd = v[:, self.sl_qdd] if self.sl_qdd is not None else gradient(qd, t)
+        return qd, qdd
+
+    def run(self, raws: Iterable[_Raw]) -> Iterator[Chunk]:
+        path = self.layout.path
+        # The window: rows [start, start + len) of the file with their line numbers.
+        win_v: np.ndarray | None = None
+        win_text: list[str] = []
+        win_first = 2  # line of the window's first row
+        emitted = 0  # rows of the window already emitted (its first `emitted` rows)
+        start = 0  # file row index of the window's first row
+        total = 0
+        bytes_done = 0
+        it = iter(raws)
+        nxt = next(it, None)
+        while nxt is not None:
+            raw, nxt = nxt, next(it, None)
+            last = nxt is None
+            total += raw.values.shape[0]
+            bytes_done = raw.bytes_done
+            assert raw.t_text is not None
+            if win_v is None:
+                win_v, win_text, win_first = raw.values, list(raw.t_text), raw.first_line
+            else:
+                win_v = np.concatenate([win_v, raw.values])
+                win_text = win_text + raw.t_text
+            n = win_v.shape[0]
+            t = win_v[:, 0]
+            self._check_t(t, win_text, win_first)
+            if last and total < 3:
+                raise TrajectoryError(
+                    f"{path}: {total} data row{'s' if total != 1 else ''}; deriving the "
+                    f"missing qd_*/qdd_* columns from t needs at least 3"
+                )
+            end = n if last else n - _LAG  # window rows [emitted, end) are final now
+            if end > emitted and n >= 3:
+                qd, qdd = self._derive(t, win_v)
+                sl = slice(emitted, end)
+                yield Chunk(
+                    t[sl].copy(), win_v[sl, self.sl_q].copy(), qd[sl].copy(), qdd[sl].copy(),
+                    win_text[sl], win_first + emitted, bytes_done,
+                )
+                emitted = end
+            # Keep _LAG rows of context before the first row not yet emitted.
+            keep = max(0, emitted - _LAG)
+            if keep:
+                win_v = win_v[keep:].copy()
+                win_text = win_text[keep:]
+                win_first += keep
+                start += keep
+                emitted -= keep
+
+
+def _check_chunk_rows(chunk_rows: int) -> int:
+    chunk_rows = int(chunk_rows)
+    if chunk_rows < 1:
+        raise ValueError("chunk_rows must be >= 1")
+    return chunk_rows
+
+
+def iter_chunks(
+    path: str | os.PathLike[str],
+    model: ModelLike,
+    chunk_rows: int = DEFAULT_CHUNK_ROWS,
+    layout: Layout | None = None,
+) -> Iterator[Chunk]:
+    """Stream the trajectory CSV ``path`` for ``model`` as :class:`Chunk` objects.
+
+    Each chunk holds up to about ``chunk_rows`` consecutive rows with ``t`` (or None), ``q``,
+    ``qd``, ``qdd`` as (N,) / (N, nq) float arrays in ``model.joint_names`` order; missing
+    ``qd``/``qdd`` groups are derived with :func:`gradient` (identically for every
+    ``chunk_rows``). Only a chunk (plus a few rows of overlap) is in memory at a time.
+
+    ``layout``: the result of :func:`read_columns` for the same file and model, if already
+    computed. Raises :class:`~urdfdyn.errors.TrajectoryError` (one-line message naming file,
+    line and column) for every problem in the file, when the offending row is reached.
+    """
+    chunk_rows = _check_chunk_rows(chunk_rows)
+    name = os.fspath(path)
+    with _open(name) as fb:
+        if layout is None:
+            layout = _read_header(name, fb, model)
+        else:
+            fb.seek(layout.header_bytes)
+        reader = _Reader(layout, fb, chunk_rows)
+        diff = _Differentiator(layout)
+        chunks = diff.run(reader) if layout.derives and layout.joint_names else (
+            _with_zero_derivatives(diff, reader) if layout.derives else map(diff.split, reader)
+        )
+        rows = 0
+        for chunk in chunks:
+            rows += chunk.n_rows
+            yield chunk
+        if rows == 0:
+            raise TrajectoryError(f"{name}: no data rows after the header")
+
+
+def _with_zero_derivatives(diff: _Differentiator, reader: _Reader) -> Iterator[Chunk]:
+    """A model without coordinates: nothing to derive."""
+    for raw in reader:
+        n = raw.values.shape[0]
+        t = raw.values[:, 0].copy() if diff.layout.t is not None else None
+        z = np.empty((n, 0))
+        yield Chunk(t, z, z, z, raw.t_text, raw.first_line, raw.bytes_done)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A whole trajectory in memory (see :func:`read_trajectory`)."""
+
+    layout: Layout
+    t: np.ndarray | None
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    t_text: list[str] | None
+
+
+def read_trajectory(
+    path: str | os.PathLike[str], model: ModelLike, chunk_rows: int = DEFAULT_CHUNK_ROWS
+) -> Trajectory:
+    """Read the whole trajectory CSV ``path`` into memory (derivatives filled).
+
+    Same rules and errors as :func:`iter_chunks`; use that for big files.
+    """
+    name = os.fspath(path)
+    layout = read_columns(name, model)
+    chunks = list(iter_chunks(name, model, chunk_rows, layout=layout))
+    t = None if layout.t is None else np.concatenate([c.t for c in chunks])  # type: ignore[misc]
+    t_text = None if layout.t is None else [s for c in chunks for s in c.t_text or ()]
+    return Trajectory(
+        layout, t, np.concatenate([c.q for c in chunks]), np.concatenate([c.qd for c in chunks]),
+        np.concatenate([c.qdd for c in chunks]), t_text,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Output
+
+
+def output_header(joint_names: Sequence[str], with_t: bool) -> str:
+    """The header line of a torque CSV: ``t`` (if ``with_t``) then ``tau_J`` per coordinate.
+
+    Names are quoted CSV-style only when they need it (a comma, quote or line break).
+
+    >>> output_header(["a", "b,c"], True)
+    't,tau_a,"tau_b,c"\\n'
+    """
+    buf = io.StringIO()
+    cols = (["t"] if with_t else []) + [f"tau_{j}" for j in joint_names]
+    csv.writer(buf, lineterminator="\n").writerow(cols)
+    return buf.getvalue()
+
+
+def format_rows(values: np.ndarray, t_text: Sequence[str] | None = None) -> str:
+    """CSV text of the rows of ``values`` (N, m), each number as ``repr(float)`` (the shortest
+    string that reads back to the same double), preceded by ``t_text[i]`` if given.
+
+    >>> format_rows(np.array([[0.1, -2.0]]), ["0.50"])
+    '0.50,0.1,-2.0\\n'
+    """
+    values = np.asarray(values, dtype=np.float64)
+    n, m = values.shape
+    if n == 0:
+        return ""
+    if t_text is not None and len(t_text) != n:
+        raise ValueError("t_text must have one entry per row")
+    if m == 0:
+        return "\n" * n if t_text is None else "\n".join(t_text) + "\n"
+    if t_text is None:
+        fmt = ",".join(["%r"] * m) + "\n"
+        return (fmt * n) % tuple(values.ravel().tolist())
+    cells = np.empty((n, m + 1), dtype=object)
+    cells[:, 0] = t_text
+    cells[:, 1:] = values.tolist()
+    fmt = "%s," + ",".join(["%r"] * m) + "\n"
+    return (fmt * n) % tuple(cells.ravel().tolist())
+
+
+@contextmanager
+def atomic_output(path: str | os.PathLike[str]) -> Iterator[TextIO]:
+    """Open ``path`` for writing text so that it appears only complete.
+
+    Writes go to a temporary file in the same directory, renamed over ``path`` when the
+    ``with`` block ends normally; on an exception the temporary file is removed and an
+    existing ``path`` is left untouched. The new file gets the permissions of a normally
+    created one (0666 minus the umask). A missing directory raises TrajectoryError.
+    """
+    name = os.fspath(path)
+    directory = os.path.dirname(name) or "."
+    if not os.path.isdir(directory):
+        raise TrajectoryError(f"{name}: output directory {directory!r} does not exist")
+    if os.path.isdir(name):
+        raise TrajectoryError(f"{name}: is a directory")
+    try:
+        fd, tmp = tempfile.mkstemp(
+            dir=directory, prefix="." + os.path.basename(name) + ".", suffix=".tmp"
+        )
+    except OSError as e:
+        raise TrajectoryError(f"{name}: cannot write ({e.strerror or e})") from None
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        with open(fd, "w", encoding="utf-8", newline="\n") as f:
+            yield f
+        os.replace(tmp, name)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def write_csv(
+    out: str | os.PathLike[str] | TextIO,
+    joint_names: Sequence[str],
+    blocks: Iterable[tuple[Sequence[str] | None, np.ndarray]],
+    with_t: bool,
+) -> int:
+    """Write a torque CSV: :func:`output_header`, then each block ``(t_text, tau)`` formatted
+    by :func:`format_rows`. ``out`` is a path (written atomically via :func:`atomic_output`)
+    or an open text file. Returns the number of rows written.
+    """
+    def emit(f: TextIO) -> int:
+        f.write(output_header(joint_names, with_t))
+        rows = 0
+        for t_text, tau in blocks:
+            f.write(format_rows(tau, t_text if with_t else None))
+            rows += len(tau)
+        return rows
+
+    if isinstance(out, (str, os.PathLike)):
+        with atomic_output(out) as f:
+            return emit(f)
+    return emit(out)
