@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import SingularMassMatrixError, TrajectoryError
+from .fast import joint_forces_aligned
 from .kinematics import forward_pass
 from .model import Model
 from .spatial import Ad_inv_T_wrench, ad_T
@@ -54,14 +55,19 @@ def inverse_dynamics(
     70.86
     """
     q, qd, qdd = batch_states(model, q=q, qd=qd, qdd=qdd)
-    tau = joint_forces(
-        model,
+    theta, theta_d, theta_dd = (
         model.joint_positions(q),
         model.joint_rates(qd),
         model.joint_rates(qdd),
-        base_acceleration=base_acceleration(gravity),
-        tool_wrenches=tool_wrenches,
     )
+    Vd0 = base_acceleration(gravity)
+    if tool_wrenches is None and q.ndim == 2:
+        # Trajectories: the same recursion, arranged for throughput (urdfdyn.fast).
+        tau = joint_forces_aligned(model, theta, theta_d, theta_dd, Vd0)
+    else:
+        tau = joint_forces(
+            model, theta, theta_d, theta_dd, base_acceleration=Vd0, tool_wrenches=tool_wrenches
+        )
     return model.coordinate_forces(tau)
 
 
@@ -149,8 +155,15 @@ def forward_dynamics(
     try:
         L = np.linalg.cholesky(M)
     except np.linalg.LinAlgError:
-        massless = [n for n, d in zip(model.joint_names, np.min(np.diagonal(M, 0, -2, -1)
-                    .reshape(-1, model.nq), axis=0), strict=True) if d <= 0.0]
+        massless = [
+            n
+            for n, d in zip(
+                model.joint_names,
+                np.min(np.diagonal(M, 0, -2, -1).reshape(-1, model.nq), axis=0),
+                strict=True,
+            )
+            if d <= 0.0
+        ]
         raise SingularMassMatrixError(
             f"model '{model.name}': the mass matrix is not positive definite, forward dynamics "
             f"is undefined (joints moving no mass: {', '.join(massless[:6]) or 'none'}"

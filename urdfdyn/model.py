@@ -187,8 +187,14 @@ class Model:
         return self.joint_multiplier * qd[..., self.joint_coordinate]
 
     def coordinate_forces(self, tau_joint: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Project joint forces (..., n) onto the coordinates (..., nq): tau_q = tau S."""
-        return tau_joint @ self.coordinate_matrix
+        """Project joint forces (..., n) onto the coordinates (..., nq): tau_q = tau S, i.e.
+        each coordinate's own joint force plus multiplier × the force of every joint that
+        mimics it."""
+        own = np.array([j.coordinate >= 0 for j in self.joints], dtype=bool)
+        tau_q = tau_joint[..., own]
+        for i in np.flatnonzero(~own):
+            tau_q[..., self.joint_coordinate[i]] += self.joint_multiplier[i] * tau_joint[..., i]
+        return tau_q
 
     def __repr__(self) -> str:
         return (
