@@ -14,6 +14,7 @@ reason, and whether Pinocchio loads it, and the test asserts exactly that.
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import pytest
 from robotdata import example_robot_urdfs
@@ -121,3 +122,12 @@ def test_coupled_panda_finger_is_the_sum_of_both_fingers(erd_dir):
     tau_c = urdfdyn.inverse_dynamics(coupled, q, qd, qdd)
     k = coupled.joint_names.index("panda_finger_joint1")
     np.testing.assert_allclose(tau_c[:, k], tau_i[:, finger1] + tau_i[:, finger2], rtol=1e-12)
+
+
+SHIPPED = sorted((Path(__file__).resolve().parent.parent / "robots").glob("*.urdf"))
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.name for p in SHIPPED])
+def test_shipped_robots_agree_with_pinocchio(path):
+    report = compare_with_pinocchio(path, n_states=50, seed=11)
+    assert report.passed, str(report)

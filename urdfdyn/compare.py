@@ -351,8 +351,11 @@ def _frame_jacobians(body: bool):
             pin.computeJointJacobians(pm, pd, Q)
             pin.updateFramePlacements(pm, pd)
             return np.array(
-                [np.asarray(pin.getFrameJacobian(pm, pd, i, ref))[:, oracle.idx_v] @ oracle.S
-                 for i in ids]
+                [
+                    np.asarray(pin.getFrameJacobian(pm, pd, i, ref)).reshape(6, -1)[:, oracle.idx_v]
+                    @ oracle.S
+                    for i in ids
+                ]
             )
 
         return kinematics.jacobians(model, q, frames, body=body), _per_state(jacobians, q)

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import SingularMassMatrixError, TrajectoryError
-from .fast import joint_forces_aligned
+from .fast import inverse_dynamics_aligned
 from .kinematics import forward_pass
 from .model import Model
 from .spatial import Ad_inv_T_wrench, ad_T
@@ -55,19 +55,21 @@ def inverse_dynamics(
     70.86
     """
     q, qd, qdd = batch_states(model, q=q, qd=qd, qdd=qdd)
-    theta, theta_d, theta_dd = (
+    Vd0 = base_acceleration(gravity)
+    if tool_wrenches is None:
+        # The same recursion arranged for throughput, chunk by chunk (urdfdyn.fast).
+        shape = q.shape
+        n_samples = int(np.prod(shape[:-1], dtype=np.int64))
+        flat = [np.reshape(a, (n_samples, model.nq)) for a in (q, qd, qdd)]
+        return inverse_dynamics_aligned(model, *flat, Vd0).reshape(shape)
+    tau = joint_forces(
+        model,
         model.joint_positions(q),
         model.joint_rates(qd),
         model.joint_rates(qdd),
+        base_acceleration=Vd0,
+        tool_wrenches=tool_wrenches,
     )
-    Vd0 = base_acceleration(gravity)
-    if tool_wrenches is None and q.ndim == 2:
-        # Trajectories: the same recursion, arranged for throughput (urdfdyn.fast).
-        tau = joint_forces_aligned(model, theta, theta_d, theta_dd, Vd0)
-    else:
-        tau = joint_forces(
-            model, theta, theta_d, theta_dd, base_acceleration=Vd0, tool_wrenches=tool_wrenches
-        )
     return model.coordinate_forces(tau)
 
 

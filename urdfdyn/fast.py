@@ -105,6 +105,23 @@ def joint_forces_aligned(
     return tau
 
 
+def inverse_dynamics_aligned(
+    model: Model, q: Array, qd: Array, qdd: Array, base_acceleration: ArrayLike
+) -> Array:
+    """τ (N, nq) in coordinates for q, qd, qdd (N, nq), chunk by chunk from the coordinates
+    on, so that the extra memory is a few chunks whatever N is."""
+    N = q.shape[0]
+    tau = np.empty((N, model.nq))
+    for start in range(0, N, CHUNK):
+        rows = slice(start, min(start + CHUNK, N))
+        theta = model.joint_positions(q[rows])
+        theta_d, theta_dd = model.joint_rates(qd[rows]), model.joint_rates(qdd[rows])
+        tau[rows] = model.coordinate_forces(
+            joint_forces_aligned(model, theta, theta_d, theta_dd, base_acceleration)
+        )
+    return tau
+
+
 def _chunk(am: AlignedModel, theta: Array, theta_d: Array, theta_dd: Array, Vd0: Array) -> Array:
     """The recursion on one chunk. Every array is (components, samples); the twist and its
     derivative travel together as W (6, 2, B) = (V, V̇), so that one matrix product moves

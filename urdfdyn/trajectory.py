@@ -344,7 +344,6 @@ class _Reader:
         self.used = layout.used
         self.next_line = 2
         self.blank_line: int | None = None  # first of trailing blank lines seen so far
-        self.rows = 0
 
     def _decode(self, raw: list[bytes], first: int) -> list[str]:
         try:
@@ -468,7 +467,6 @@ class _Reader:
             if not lines:
                 continue
             values, t_text = self._parse(lines, first, quoted)
-            self.rows += len(lines)
             yield _Raw(first, values, t_text, fb.tell())
 
 
@@ -597,12 +595,11 @@ class _Differentiator:
 
     def run(self, raws: Iterable[_Raw]) -> Iterator[Chunk]:
         path = self.layout.path
-        # The window: rows [start, start + len) of the file with their line numbers.
+        # The window: consecutive rows of the file, the first on line win_first.
         win_v: np.ndarray | None = None
         win_text: list[str] = []
         win_first = 2  # line of the window's first row
         emitted = 0  # rows of the window already emitted (its first `emitted` rows)
-        start = 0  # file row index of the window's first row
         total = 0
         bytes_done = 0
         it = iter(raws)
@@ -641,7 +638,6 @@ class _Differentiator:
                 win_v = win_v[keep:].copy()
                 win_text = win_text[keep:]
                 win_first += keep
-                start += keep
                 emitted -= keep
 
 

@@ -1,0 +1,201 @@
+"""``urdfdyn``: inverse dynamics of URDF robots along CSV trajectories, model summaries, and
+the comparison with Pinocchio.
+
+Exit status: 0 success, 1 ``validate`` found a difference, 2 bad input (one line on stderr),
+130 interrupted, 141 stdout closed early (broken pipe).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import textwrap
+from collections.abc import Sequence
+
+from ._common import CliError, Progress, error_line
+
+CSV_CONTRACT = """\
+TRAJ.csv (comma-separated, UTF-8):
+  * One header row. Columns in any order; whitespace around cells and CRLF
+    line ends are accepted; fields may be "quoted" (not across lines).
+  * t            optional: time [s].
+  * q_J          required for every coordinate J of the model (listed by
+                 `urdfdyn info`, in q order): position [rad] for revolute and
+                 continuous joints (a plain angle, any value, no wrapping),
+                 [m] for prismatic joints.
+  * qd_J, qdd_J  optional velocities / accelerations; each group is
+                 all-or-none across the joints. A missing group is derived by
+                 differentiating the previous level with respect to t: second
+                 order accurate on non-uniform spacing (central differences
+                 inside, second order one-sided at the ends, the formulas of
+                 numpy.gradient(edge_order=2)). That needs a t column, strictly
+                 increasing, and at least 3 rows.
+  * A column name is read as prefix (q_, qd_, qdd_) + the exact name of a
+    joint (any characters; a name with a comma must be "quoted"): q_d_1 is q of
+    joint d_1, qd_x is qd of joint x (q of a joint d_x would be q_d_x). A
+    q_/qd_/qdd_ column that names no joint, a fixed joint or a coupled mimic
+    joint is an error (typos do not pass silently).
+  * Every other column is ignored (listed once on stderr); its cells are not
+    read. Every used cell must be a finite number. Blank lines are allowed
+    only at the end of the file.
+Output CSV (stdout, or OUT.csv written atomically with -o): header t (if the
+  input has a t column; its cells are copied exactly as written), then tau_J
+  for every coordinate in model order: N*m for revolute and continuous joints,
+  N for prismatic ones, each printed as Python's repr(float) (the shortest text
+  that reads back to the same double).
+Errors (exit status 2) are one line on stderr naming the file, the line (the
+  header is line 1) and the column or joint at fault; with -o nothing is
+  written (an existing OUT.csv stays untouched)."""
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Keeps the epilog's layout; descriptions are wrapped by :func:`_wrap`."""
+
+
+def _wrap(text: str) -> str:
+    return textwrap.fill(text, width=78)
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("urdfdyn")
+    except Exception:  # pragma: no cover - not installed as a distribution
+        import urdfdyn
+
+        return urdfdyn.__version__
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="urdfdyn",
+        description="Rigid-body dynamics of URDF robots (product of exponentials).",
+        formatter_class=_Formatter,
+        epilog=(
+            "commands:\n"
+            "  urdfdyn inverse ROBOT.urdf TRAJ.csv [-o OUT.csv]  torques along a trajectory\n"
+            "  urdfdyn info ROBOT.urdf [--json]                  joints, links, masses, tree\n"
+            "  urdfdyn validate ROBOT.urdf [TRAJ.csv]            compare with Pinocchio\n\n"
+            + CSV_CONTRACT + "\n\n"
+            "Exit status: 0 success, 1 validate found a difference, 2 bad input,\n"
+            "130 interrupted, 141 stdout closed early (broken pipe)."
+        ),
+    )
+    p.add_argument("--version", action="version", version=f"urdfdyn {_version()}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    inv = sub.add_parser(
+        "inverse",
+        help="inverse dynamics: joint torques along a CSV trajectory",
+        description=_wrap(
+            "Inverse dynamics tau(q, qd, qdd) of ROBOT.urdf at every row of TRAJ.csv, "
+            "streamed in chunks (memory does not grow with the file), one batched "
+            "computation per chunk. A progress bar is shown on stderr when it is a terminal."
+        ),
+        formatter_class=_Formatter,
+        epilog=CSV_CONTRACT,
+    )
+    inv.add_argument("robot", metavar="ROBOT.urdf")
+    inv.add_argument("traj", metavar="TRAJ.csv")
+    inv.add_argument("-o", "--output", metavar="OUT.csv",
+                     help="write here (atomically) instead of stdout")
+    inv.add_argument("--gravity", nargs=3, type=float, metavar=("GX", "GY", "GZ"),
+                     default=None, help="gravity in the base frame [m/s^2] (default 0 0 -9.81)")
+    inv.add_argument("--chunk-rows", type=int, default=None, metavar="N",
+                     help="rows per chunk (default 16384); the output does not depend on it")
+
+    info = sub.add_parser(
+        "info",
+        help="summary of a URDF model",
+        description=_wrap(
+            "Joints in q order (type, axis, parent link, limits), coupled mimic joints, "
+            "links with masses, total mass, degrees of freedom, the kinematic tree "
+            "(fixed joints included) and the warnings raised while loading."
+        ),
+        formatter_class=_Formatter,
+    )
+    info.add_argument("robot", metavar="ROBOT.urdf")
+    info.add_argument("--json", action="store_true", help="machine-readable JSON on stdout")
+    info.add_argument("--no-mimic", action="store_true",
+                      help="load mimic joints as independent coordinates")
+
+    val = sub.add_parser(
+        "validate",
+        help="compare urdfdyn with Pinocchio (needs pip install 'urdfdyn[pin]')",
+        description=_wrap(
+            "Compare urdfdyn with Pinocchio on ROBOT.urdf: every quantity of "
+            "urdfdyn.compare (inverse dynamics first) on the states of TRAJ.csv if given "
+            "(read as for `urdfdyn inverse`; missing qd/qdd derived the same way), else on "
+            "--states random states (positions within the limits). Prints the largest "
+            "absolute and relative difference (|ours - pinocchio| / (1 + |pinocchio|)) per "
+            "quantity and PASS/FAIL against the tolerance. Exit status 0 if everything "
+            "passes, 1 if anything fails, 2 on bad input or when Pinocchio is not installed."
+        ) + "\n\nNeeds Pinocchio: pip install 'urdfdyn[pin]'",
+        formatter_class=_Formatter,
+        epilog=CSV_CONTRACT,
+    )
+    val.add_argument("robot", metavar="ROBOT.urdf")
+    val.add_argument("traj", metavar="TRAJ.csv", nargs="?", default=None)
+    val.add_argument("--states", type=int, default=50, metavar="N",
+                     help="number of random states without TRAJ.csv (default 50)")
+    val.add_argument("--seed", type=int, default=0, metavar="S",
+                     help="seed of the random states (default 0)")
+    val.add_argument("--no-mimic", action="store_true",
+                     help="load mimic joints as independent coordinates in both libraries")
+    val.add_argument("--gravity", nargs=3, type=float, metavar=("GX", "GY", "GZ"),
+                     default=None, help="gravity [m/s^2] (default 0 0 -9.81)")
+    val.add_argument("--tolerance", type=float, default=1e-9, metavar="TOL",
+                     help="largest relative difference that passes (default 1e-9)")
+    val.add_argument("--oracle-urdf", metavar="OTHER.urdf", default=None,
+                     help="let Pinocchio load this file instead of ROBOT.urdf (to check that "
+                          "a difference is detected, e.g. a copy with one mass changed)")
+    val.add_argument("--json", action="store_true", help="machine-readable JSON on stdout")
+    return p
+
+
+def _run(argv: Sequence[str] | None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.command == "inverse":
+        from .inverse import run
+    elif args.command == "info":
+        from .info import run
+    else:
+        from .validate import run
+    return run(args)
+
+
+def _silence_stdout() -> None:
+    """After EPIPE: point stdout at /dev/null so the interpreter's final flush is quiet."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):  # pragma: no cover
+        pass
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``urdfdyn`` executable; returns the exit status."""
+    try:
+        try:
+            return _run(argv)
+        finally:
+            p = Progress.active
+            if p is not None:
+                p.close()
+    except CliError as e:
+        error_line(str(e))
+        return 2
+    except BrokenPipeError:
+        _silence_stdout()
+        return 141
+    except KeyboardInterrupt:
+        error_line("interrupted")
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
