@@ -16,9 +16,9 @@ import os
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-import yourdfpy
 
 from .errors import UnsupportedUrdfError, UrdfStructureError, UrdfSyntaxError, UrdfValueError
 from .model import MOVING_TYPES, JointSpec, LinkSpec, Mimic, Model, build_model
@@ -40,6 +40,8 @@ def load(path: str | os.PathLike[str], *, mimic: bool = True) -> Model:
     file does not exist.
     """
     path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(f"{path}: is a directory, not a URDF file")
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such file")
     return load_string(path.read_bytes(), source=str(path), mimic=mimic)
@@ -50,6 +52,8 @@ def load_string(xml: str | bytes, *, source: str = "<string>", mimic: bool = Tru
     data = xml.encode() if isinstance(xml, str) else xml
     root = _parse_xml(data, source)
     warnings_ = _check(root, source)
+    import yourdfpy  # here, not at import: it pulls in trimesh and scipy (≈ 0.5 s)
+
     robot = yourdfpy.URDF.load(
         io.BytesIO(data),
         build_scene_graph=False,
@@ -65,7 +69,7 @@ def load_string(xml: str | bytes, *, source: str = "<string>", mimic: bool = Tru
 # --- Conversion of yourdfpy's records (already checked by _check) ---------------------------
 
 
-def _link_spec(link: yourdfpy.Link) -> LinkSpec:
+def _link_spec(link: Any) -> LinkSpec:  # a yourdfpy.Link
     inertial = link.inertial
     if inertial is None:
         return LinkSpec(link.name)
@@ -79,7 +83,7 @@ def _link_spec(link: yourdfpy.Link) -> LinkSpec:
     )
 
 
-def _joint_spec(joint: yourdfpy.Joint) -> JointSpec:
+def _joint_spec(joint: Any) -> JointSpec:  # a yourdfpy.Joint
     limit = joint.limit
     lower, upper, effort, velocity = -np.inf, np.inf, np.inf, np.inf
     if limit is not None:
