@@ -29,7 +29,7 @@ Array = NDArray[np.float64]
 class ForwardPass:
     """The forward (kinematic) recursion of SPEC §3 over the n moving joints, lists of n
     batched arrays: ``g[i]`` (..., 4, 4) = g_{λ(i),i}(θ_i); ``V[i]``, ``Vd[i]`` (..., 6) the
-    body twist of C_i and its derivative; ``V_carried[i]`` = Ad_{g⁻¹} V_λ(i)."""
+    body twist of C_i and its derivative."""
 
     g: list[Array]
     V: list[Array]
