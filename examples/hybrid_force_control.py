@@ -123,7 +123,7 @@ class Run:
 def run(
     duration: float = 3.0,
     dt: float = 1e-2,
-    gains: Gains = Gains(),  # noqa: B008 (frozen)
+    gains: Gains = Gains(),  # frozen, so a safe default
     disturbance: float = -3.0,
     y_offset: float = 0.05,
     alpha: float = 10.0,

@@ -93,7 +93,7 @@ def main() -> None:
     M_r_closed = np.diag([I1, I2 + M_DISK * RHO**2])
     err_Mr = np.max(np.abs(red.M_r - M_r_closed))
     assert err_Mr < 1e-14, f"reduced inertia differs from diag(I1, I2 + m rho^2) by {err_Mr}"
-    qdd, lam = constrained_forward_dynamics(model, q, qd, tau, rolling)
+    qdd, _ = constrained_forward_dynamics(model, q, qd, tau, rolling)
     err_qdd = np.max(np.abs(red.qdd - qdd)) / np.max(np.abs(qdd))
     assert err_qdd < 1e-12, f"reduced q'' differs from the multiplier form by {err_qdd}"
     # θ̈ = τ_θ / I₁, φ̈ = τ_φ / (I₂ + m ρ²)

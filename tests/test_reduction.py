@@ -182,7 +182,7 @@ def test_singular_A2_names_the_sample():
     # a bad split of the coordinates
     with pytest.raises(ValueError, match="expected 2 distinct"):
         reduced_dynamics(model, q, qd, np.zeros(4), rolling, free=(2,))
-    with pytest.raises(ValueError, match="0..3"):
+    with pytest.raises(ValueError, match=r"0\.\.3"):
         reduced_dynamics(model, q, qd, np.zeros(4), rolling, free=(2, 7))
 
 

@@ -11,6 +11,20 @@ Pinocchio serves as the reference oracle (``urdfdyn.compare``, the ``pin`` extra
 never imports it.
 """
 
+from .constraints import (
+    ConstrainedTrajectory,
+    Constraint,
+    Holonomic,
+    LoopClosure,
+    Pfaffian,
+    PointContact,
+    SingularConstraintError,
+    Weld,
+    constrained_forward_dynamics,
+    projections,
+    simulate_constrained,
+    stack,
+)
 from .dynamics import (
     GRAVITY,
     forward_dynamics,
@@ -48,16 +62,30 @@ from .lagrangian import (
     potential_energy,
 )
 from .model import Joint, Link, Mimic, Model
+from .reduction import (
+    ReducedDynamics,
+    distribution_brackets,
+    lagrange_dalembert_residual,
+    reduced_dynamics,
+)
 from .urdf import load, load_string
 
 __version__ = "0.1.0"
 
 __all__ = [
     "GRAVITY",
+    "ConstrainedTrajectory",
+    "Constraint",
+    "Holonomic",
     "Joint",
     "Link",
+    "LoopClosure",
     "Mimic",
     "Model",
+    "Pfaffian",
+    "PointContact",
+    "ReducedDynamics",
+    "SingularConstraintError",
     "SingularMassMatrixError",
     "TrajectoryError",
     "UnsupportedUrdfError",
@@ -67,10 +95,13 @@ __all__ = [
     "UrdfValueError",
     "UrdfWarning",
     "UrdfdynError",
+    "Weld",
     "__version__",
     "body_jacobian",
     "christoffel_symbols",
+    "constrained_forward_dynamics",
     "coriolis_matrix",
+    "distribution_brackets",
     "forward_dynamics",
     "frame_acceleration",
     "frame_pose",
@@ -81,11 +112,16 @@ __all__ = [
     "jacobians",
     "joint_poses",
     "kinetic_energy",
+    "lagrange_dalembert_residual",
     "load",
     "load_string",
     "mass_matrix",
     "mass_matrix_derivative",
     "nonlinear_effects",
     "potential_energy",
+    "projections",
+    "reduced_dynamics",
+    "simulate_constrained",
     "spatial_jacobian",
+    "stack",
 ]

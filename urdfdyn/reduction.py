@@ -203,9 +203,10 @@ def distribution_brackets(
 
     The Lie bracket [X, Y] = (∂Y/∂q) X − (∂X/∂q) Y is taken by central differences of S
     along its columns, Richardson-extrapolated from steps ``eps`` and ``eps``/2 (error
-    ~eps⁴ relative to the fourth derivatives of S, plus roundoff ~1e-16/eps). Δ is involutive — the constraint
-    holonomic (Frobenius) — iff this vanishes at every q; a non-zero entry (i, j) means the
-    bracket of the i-th and j-th free directions leaves the admissible velocities."""
+    ~eps⁴ relative to the fourth derivatives of S, plus roundoff ~1e-16/eps). Δ is
+    involutive — the constraint holonomic (Frobenius) — iff this vanishes at every q; a
+    non-zero entry (i, j) means the bracket of the i-th and j-th free directions leaves the
+    admissible velocities."""
     (q,) = batch_states(model, q=q)
     k = constraint.A(q).shape[-2]
     free_idx, dependent = _split(model, k, free)
