@@ -147,6 +147,29 @@ def test_lagrange_dalembert_residual(panda, ur5, name):
     res = lagrange_dalembert_residual(model, q, qd, wrong, tau, c, free=free)
     assert rel(res, (red.M_r @ delta[..., None])[..., 0]) < TOL, f"{name}: residual != M_r delta"
 
+@pytest.mark.parametrize("name", ["ur5 pfaffian", "rolling disk"])
+def test_dynamics_in_cotangent_of_Q_nonholonomic(panda, ur5, name):
+    """SPEC §6 for Pfaffian (nonholonomic) rows too: P_ω (M q̈ + C q̇ + N) = P_ω τ at the
+    solution, and the rest is the constraint force, (I − P_ω)(τ − M q̈ − C q̇ − N) = Aᵀλ.
+    (test_constraints.py checks the first on the Panda's frame constraints.)"""
+    if name == "rolling disk":
+        disk = load_example("rolling_disk")
+        model, c = disk.disk()
+        q, qd, tau = random_states(model, 10, seed=27)
+    else:
+        model, c, _ = cases(panda, ur5)[name]
+        q, qd, tau = admissible(model, c, 10, seed=27)
+    qdd, lam = constrained_forward_dynamics(model, q, qd, tau, c)
+    P_omega, _ = projections(model, q, c)
+    M = urdfdyn.mass_matrix(model, q)
+    E = (M @ qdd[..., None])[..., 0] + urdfdyn.nonlinear_effects(model, q, qd) - tau
+    scale = np.max(np.abs(tau)) + np.max(np.abs(E))
+    assert np.max(np.abs(P_omega @ E[..., None])) < TOL * scale, f"{name}: P_w (M q'' + b - tau)"
+    At_lam = (np.swapaxes(c.A(q), -1, -2) @ lam[..., None])[..., 0]
+    rest = ((np.eye(model.nq) - P_omega) @ -E[..., None])[..., 0]
+    assert rel(rest, At_lam) < TOL, f"{name}: (I - P_w)(tau - M q'' - b) = A^T lambda"
+
+
 def test_reduction_batched_equals_per_sample(panda, ur5):
     model, c, free = cases(panda, ur5)["panda stack"]
     q, qd, tau = admissible(model, c, 6, seed=23)
