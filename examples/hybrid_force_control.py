@@ -87,7 +87,12 @@ def inverse_kinematics(model: urdfdyn.Model, x: float, y: float) -> np.ndarray:
 
 
 def control(
-    model: urdfdyn.Model, gains: Gains, t: float, q: np.ndarray, qd: np.ndarray, w: float,
+    model: urdfdyn.Model,
+    gains: Gains,
+    t: float,
+    q: np.ndarray,
+    qd: np.ndarray,
+    w: float,
     tip: tuple[np.ndarray, np.ndarray, np.ndarray],
 ) -> np.ndarray:
     """The hybrid law τ(t, q, q̇, w), w = ∫(λ − λ_d) the controller's integrator state;
@@ -168,8 +173,7 @@ def run(
         qd = qd + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
         w = w + dt / 6 * (f1 + 2 * f2 + 2 * f3 + f4)
     t, qs, e, f, hs, taus = zip(*rows, strict=True)
-    return Run(np.array(t), np.array(qs), np.array(e), np.array(f), np.array(hs),
-               np.array(taus))
+    return Run(np.array(t), np.array(qs), np.array(e), np.array(f), np.array(hs), np.array(taus))
 
 
 def plot(result: Run, path_png: Path) -> None:
@@ -186,8 +190,12 @@ def plot(result: Run, path_png: Path) -> None:
     ax1.legend(loc="upper right")
     ax1.grid(True, which="both", alpha=0.3)
     ax1.set_title("2-link arm on a wall: hybrid position/force control (notes, SPEC §6)")
-    ax2.semilogy(result.t, np.abs(result.force_error), color="C3",
-                 label="|λ − λ_d| (N), λ_d = 10 N, 3 N unmodelled pull")
+    ax2.semilogy(
+        result.t,
+        np.abs(result.force_error),
+        color="C3",
+        label="|λ − λ_d| (N), λ_d = 10 N, 3 N unmodelled pull",
+    )
     ax2.set_ylabel("force")
     ax2.set_xlabel("t (s)")
     ax2.legend(loc="upper right")
@@ -204,12 +212,18 @@ def main(argv: list[str] | None = None) -> None:
     e_late = np.max(np.abs(result.e[late]))
     f_late = np.max(np.abs(result.force_error[late]))
     h_max = np.max(np.abs(result.h))
-    print(f"hybrid force control, planar_2dof on the wall x = {X_WALL} m, "
-          f"{result.t[-1]:.0f} s, RK4 dt = {result.t[1] * 1e3:.0f} ms")
-    print(f"  position error |y - y_d|  at t=0: {abs(result.e[0]):.3f} m, "
-          f"max after 2 s: {e_late:.1e} m")
-    print(f"  force error |lambda - lambda_d| at t=0: {abs(result.force_error[0]):.3f} N, "
-          f"max after 2 s: {f_late:.1e} N")
+    print(
+        f"hybrid force control, planar_2dof on the wall x = {X_WALL} m, "
+        f"{result.t[-1]:.0f} s, RK4 dt = {result.t[1] * 1e3:.0f} ms"
+    )
+    print(
+        f"  position error |y - y_d|  at t=0: {abs(result.e[0]):.3f} m, "
+        f"max after 2 s: {e_late:.1e} m"
+    )
+    print(
+        f"  force error |lambda - lambda_d| at t=0: {abs(result.force_error[0]):.3f} N, "
+        f"max after 2 s: {f_late:.1e} N"
+    )
     print(f"  constraint error max |h|: {h_max:.1e} m")
     assert e_late < 1e-3, f"position error after 2 s is {e_late} m"
     assert f_late < 1e-3, f"force error after 2 s is {f_late} N"

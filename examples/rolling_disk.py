@@ -75,8 +75,9 @@ def disk(m: float = M_DISK, rho: float = RHO, I1: float = I1, I2: float = I2):
 def admissible_state(theta: float, theta_rate: float, phi_rate: float, rho: float = RHO):
     """q, q̇ with (ẋ, ẏ) = ρ φ̇ (cos θ, sin θ)."""
     q = np.array([0.0, 0.0, theta, 0.0])
-    qd = np.array([rho * np.cos(theta) * phi_rate, rho * np.sin(theta) * phi_rate,
-                   theta_rate, phi_rate])
+    qd = np.array(
+        [rho * np.cos(theta) * phi_rate, rho * np.sin(theta) * phi_rate, theta_rate, phi_rate]
+    )
     return q, qd
 
 
@@ -99,8 +100,10 @@ def main() -> None:
     # θ̈ = τ_θ / I₁, φ̈ = τ_φ / (I₂ + m ρ²)
     assert np.allclose(red.qdd_free, tau[:, 2:] / np.diag(M_r_closed), rtol=1e-12)
     print(f"rolling disk m={M_DISK} rho={RHO} I1={I1} I2={I2}")
-    print(f"  reduced inertia M_r = diag({red.M_r[0, 0, 0]:.6f}, {red.M_r[0, 1, 1]:.6f})"
-          f" = diag(I1, I2 + m rho^2), |error| {err_Mr:.1e}")
+    print(
+        f"  reduced inertia M_r = diag({red.M_r[0, 0, 0]:.6f}, {red.M_r[0, 1, 1]:.6f})"
+        f" = diag(I1, I2 + m rho^2), |error| {err_Mr:.1e}"
+    )
     print(f"  reduced vs multiplier form q''   {err_qdd:.1e} (relative)")
 
     # Not holonomic: A [S_θ, S_φ] = ρ (−sin θ, cos θ) ≠ 0
@@ -108,8 +111,10 @@ def main() -> None:
     closed = RHO * np.stack([-np.sin(theta), np.cos(theta)], -1)
     err_br = np.max(np.abs(brackets - closed))
     assert err_br < 1e-9, f"A [S_theta, S_phi] differs from rho (-sin, cos) by {err_br}"
-    print(f"  |A [S_theta, S_phi]| = {np.linalg.norm(brackets[0]):.6f} = rho: "
-          "the distribution is not involutive (nonholonomic)")
+    print(
+        f"  |A [S_theta, S_phi]| = {np.linalg.norm(brackets[0]):.6f} = rho: "
+        "the distribution is not involutive (nonholonomic)"
+    )
 
     # Free rolling: θ̇, φ̇ constant, the contact point runs on a circle of radius ρ φ̇ / θ̇
     q0, qd0 = admissible_state(0.3, 0.8, 5.0)
@@ -133,6 +138,7 @@ def main() -> None:
         assert err_E < tol, f"alpha={alpha}: kinetic energy drifted by {err_E} (relative)"
         assert err_path < tol, f"alpha={alpha}: contact path left the circle by {err_path} m"
         print(f"    {alpha:15.1f}   {err_A:10.1e}   {err_E:15.1e}   {err_path:10.1e} m")
+
 
 if __name__ == "__main__":
     main()

@@ -146,8 +146,10 @@ def main() -> None:
         print(f"  {name:33s} {value:.1e}")
     print(f"  lambda vs (m/l^2)(g.x + |x'|^2)   {err_lam:.1e} (relative)")
     print(f"  x'' vs the URDF pendulum          {err_xdd:.1e} (relative)")
-    print(f"  reduced M_r vs closed form        {err_Mr:.1e}, q'' {err_red:.1e}, "
-          f"d'Alembert residual {np.max(np.abs(res)):.1e}")
+    print(
+        f"  reduced M_r vs closed form        {err_Mr:.1e}, q'' {err_red:.1e}, "
+        f"d'Alembert residual {np.max(np.abs(res)):.1e}"
+    )
 
     # 10 s of Baumgarte-stabilized simulation from a tilted, swirling start
     th0, ph_rate = 1.0, 2.0

@@ -118,8 +118,9 @@ def test_reduction_equals_multiplier_form(panda, ur5, name):
     lhs = (red.M_r @ qdd[..., list(red.free), None])[..., 0] + red.bias_r
     assert rel(lhs, red.tau_r) < TOL, f"{name}: M_r q''_1 + b_r = tau_r at the solution"
     # M_r symmetric positive definite; S spans ker A; q̇ = S q̇₁ for admissible q̇
-    assert np.allclose(red.M_r, np.swapaxes(red.M_r, -1, -2), rtol=0, atol=1e-12 * np.abs(
-        red.M_r).max())
+    assert np.allclose(
+        red.M_r, np.swapaxes(red.M_r, -1, -2), rtol=0, atol=1e-12 * np.abs(red.M_r).max()
+    )
     assert np.all(np.linalg.eigvalsh(red.M_r) > 0), f"{name}: M_r not positive definite"
     A = c.A(q)
     assert np.max(np.abs(A @ red.basis)) < 1e-9 * np.max(np.abs(A)), f"{name}: A S != 0"
@@ -146,6 +147,7 @@ def test_lagrange_dalembert_residual(panda, ur5, name):
     wrong = red.qdd + (red.basis @ delta[..., None])[..., 0]
     res = lagrange_dalembert_residual(model, q, qd, wrong, tau, c, free=free)
     assert rel(res, (red.M_r @ delta[..., None])[..., 0]) < TOL, f"{name}: residual != M_r delta"
+
 
 @pytest.mark.parametrize("name", ["ur5 pfaffian", "rolling disk"])
 def test_dynamics_in_cotangent_of_Q_nonholonomic(panda, ur5, name):
@@ -220,16 +222,19 @@ def test_rolling_disk_reduced_inertia_exact():
         model, rolling = disk.disk(m, rho, I1, I2)
         theta, rates = rng.uniform(-np.pi, np.pi, 10), rng.normal(size=(10, 2))
         q = np.stack([*rng.normal(size=(2, 10)), theta, rng.normal(size=10)], -1)
-        qd = np.stack([disk.admissible_state(t, *r, rho=rho)[1] for t, r in zip(theta, rates,
-                                                                                 strict=True)])
+        qd = np.stack(
+            [disk.admissible_state(t, *r, rho=rho)[1] for t, r in zip(theta, rates, strict=True)]
+        )
         tau = rng.normal(size=(10, 4))
         red = reduced_dynamics(model, q, qd, tau, rolling, free=(2, 3))
         M_r = np.diag([I1, I2 + m * rho**2])
         assert np.max(np.abs(red.M_r - M_r)) < 1e-14 * np.max(M_r), "M_r = diag(I1, I2+m rho^2)"
         assert np.max(np.abs(red.bias_r)) < 1e-13, "reduced bias of the rolling disk is zero"
         # τ_r = (τ_θ + 0, τ_φ + ρ (cos θ τ_x + sin θ τ_y)): the (x, y) forces enter through Φ
-        tau_r = np.stack([tau[:, 2], tau[:, 3] + rho * (np.cos(theta) * tau[:, 0]
-                                                        + np.sin(theta) * tau[:, 1])], -1)
+        tau_r = np.stack(
+            [tau[:, 2], tau[:, 3] + rho * (np.cos(theta) * tau[:, 0] + np.sin(theta) * tau[:, 1])],
+            -1,
+        )
         assert rel(red.tau_r, tau_r) < 1e-14
         assert rel(red.qdd_free, tau_r / np.diag(M_r)) < 1e-13
         # Φ = −A₂⁻¹ A₁ = [[0, ρ cos θ], [0, ρ sin θ]]
@@ -277,9 +282,7 @@ def test_hybrid_force_control_converges():
     assert np.max(np.abs(result.force_error[late])) < 1e-3, "force error after 2 s"
     assert np.max(np.abs(result.h)) < 1e-6, "tip left the wall"
     # the errors decay (not merely small at the end): monotone envelope over the first 1.5 s
-    assert np.max(np.abs(result.e[(result.t > 1.0) & (result.t < 1.5)])) < 1e-2 * abs(
-        result.e[0]
-    )
+    assert np.max(np.abs(result.e[(result.t > 1.0) & (result.t < 1.5)])) < 1e-2 * abs(result.e[0])
     no_integral = hybrid.run(duration=2.5, gains=hybrid.Gains(k_i=0.0))
     assert np.min(np.abs(no_integral.force_error[late])) > 2.9, "K_I = 0 should leave 3 N"
     assert np.max(np.abs(no_integral.e[late])) < 1e-3  # the position loop is unaffected

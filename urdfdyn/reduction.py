@@ -152,9 +152,9 @@ def reduced_dynamics(
     qdd = (S @ qdd_free[..., None])[..., 0] + s
     # A₂ᵀ λ = τ₂ − (M q̈ + C q̇ + N)₂
     rest = tau - (M @ qdd[..., None])[..., 0] - bias
-    lam = np.linalg.solve(
-        np.swapaxes(A[..., dependent], -1, -2), rest[..., dependent, None]
-    )[..., 0]
+    lam = np.linalg.solve(np.swapaxes(A[..., dependent], -1, -2), rest[..., dependent, None])[
+        ..., 0
+    ]
     return ReducedDynamics(
         tuple(free_idx), tuple(dependent), Phi, S, s, M_r, bias_r, tau_r, qdd_free, qdd, lam
     )
