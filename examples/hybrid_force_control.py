@@ -162,11 +162,11 @@ def run(
         if step == n_steps:
             break
         # RK4 on (q, q̇, w)' = (q̇, q̈, λ − λ_d)
-        h = 0.5 * dt
-        a2, f2, *_ = deriv(t + h, q + h * qd, qd + h * a1, w + h * f1)
-        v2 = qd + h * a1
-        a3, f3, *_ = deriv(t + h, q + h * v2, qd + h * a2, w + h * f2)
-        v3 = qd + h * a2
+        half = 0.5 * dt
+        a2, f2, *_ = deriv(t + half, q + half * qd, qd + half * a1, w + half * f1)
+        v2 = qd + half * a1
+        a3, f3, *_ = deriv(t + half, q + half * v2, qd + half * a2, w + half * f2)
+        v3 = qd + half * a2
         a4, f4, *_ = deriv(t + dt, q + dt * v3, qd + dt * a3, w + dt * f3)
         v4 = qd + dt * a3
         q = q + dt / 6 * (qd + 2 * v2 + 2 * v3 + v4)
