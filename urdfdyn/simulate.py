@@ -7,8 +7,11 @@ an explicit inverse). Two integrators:
 - ``"semi_implicit_euler"``: q̇_{k+1} = q̇_k + dt q̈_k, then q_{k+1} = q_k + dt q̇_{k+1}
   (1st order; cheaper, one forward-dynamics call per step).
 
-The time grid is t_k = k dt, k = 0..N (no accumulated round-off: t is computed as k·dt).
-The torque is either
+The time grid of :func:`simulate` is t_k = k dt, k = 0..N (no accumulated round-off: t is
+computed as k·dt); :func:`simulate_sampled` integrates a torque table on its own grid t_k
+(uniform or not, K substeps per interval), as ``urdfdyn forward`` does.
+
+For :func:`simulate` the torque is either
 
 - an array ``tau`` (N, nq): **zero-order hold**, row k acts on the whole interval
   [t_k, t_{k+1}) (every RK4 stage of step k uses row k); N, the number of steps, is
@@ -32,6 +35,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -111,22 +115,7 @@ def simulate(
         return forward_dynamics(model, qs, qds, torque(k, s, qs, qds), gravity=gravity)
 
     for k in range(N):
-        qk, qdk, tk = q[k], qd[k], t[k]
-        if method == "rk4":
-            # Classical RK4 on ẋ = (q̇, q̈(q, q̇)): four forward-dynamics calls per step.
-            a1 = accel(k, tk, qk, qdk)
-            q2, qd2 = qk + 0.5 * dt * qdk, qdk + 0.5 * dt * a1
-            a2 = accel(k, tk + 0.5 * dt, q2, qd2)
-            q3, qd3 = qk + 0.5 * dt * qd2, qdk + 0.5 * dt * a2
-            a3 = accel(k, tk + 0.5 * dt, q3, qd3)
-            q4, qd4 = qk + dt * qd3, qdk + dt * a3
-            a4 = accel(k, tk + dt, q4, qd4)
-            q[k + 1] = qk + dt / 6.0 * (qdk + 2.0 * qd2 + 2.0 * qd3 + qd4)
-            qd[k + 1] = qdk + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        else:
-            # Semi-implicit (symplectic) Euler: velocity first, then position with the new one.
-            qd[k + 1] = qdk + dt * accel(k, tk, qk, qdk)
-            q[k + 1] = qk + dt * qd[k + 1]
+        q[k + 1], qd[k + 1], _ = _step(partial(accel, k), t[k], q[k], qd[k], dt, method)
         if not (np.all(np.isfinite(q[k + 1])) and np.all(np.isfinite(qd[k + 1]))):
             raise TrajectoryError(
                 f"simulation of '{model.name}' diverged at step {k + 1} (t = {t[k + 1]:g} s) "
@@ -137,6 +126,115 @@ def simulate(
     tau_s = torque.samples(t, q, qd)
     qdd = forward_dynamics(model, q, qd, tau_s, gravity=gravity)
     return Trajectory(*(_readonly(a) for a in (t, q, qd, qdd, tau_s)))
+
+
+def simulate_sampled(
+    model: Model,
+    q0: ArrayLike,
+    qd0: ArrayLike,
+    t: ArrayLike,
+    tau: ArrayLike,
+    *,
+    method: str = "rk4",
+    substeps: int = 1,
+    gravity: ArrayLike = GRAVITY,
+) -> Trajectory:
+    """Integrate a sampled torque table on its own time grid, from (q0, qd0) at t[0].
+
+    ``t`` (N,): strictly increasing sample times (uniform or not), N ≥ 1; step k is
+    [t_k, t_{k+1}). ``tau`` (N, nq): zero-order hold, row k acts on the whole step k (every
+    stage of every substep); the last row acts after t_{N−1} and only enters q̈ there.
+    ``substeps`` K ≥ 1: each step is integrated as K equal substeps of ``method`` (``"rk4"``
+    or ``"semi_implicit_euler"``), the torque held. ``gravity`` (3,): in the root link frame.
+
+    Returns a :class:`Trajectory` of the N samples: ``t`` (a copy), ``q``, ``qd`` (row 0 the
+    initial state), ``qdd`` with q̈_k = FD(q_k, q̇_k, τ_k) (so ID(q, q̇, q̈) = ``tau`` row by
+    row, up to rounding), ``tau``. With t_k = k dt and K = 1 the states are those of
+    :func:`simulate` on the first N−1 rows (up to the rounding of t_{k+1} − t_k vs dt).
+
+    Raises :class:`~urdfdyn.errors.TrajectoryError` for bad shapes, non-finite values, t not
+    strictly increasing, or a state that becomes non-finite (the step is too large), and
+    :class:`~urdfdyn.errors.SingularMassMatrixError` if the mass matrix is singular.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if int(substeps) != substeps or substeps < 1:
+        raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+    substeps = int(substeps)
+    q0, qd0 = batch_states(model, q0=q0, qd0=qd0)
+    if q0.shape != (model.nq,):
+        raise TrajectoryError(f"q0, qd0: one state (nq,) = ({model.nq},) expected, got {q0.shape}")
+    t = np.array(t, dtype=float)
+    if t.ndim != 1 or len(t) < 1 or not np.all(np.isfinite(t)):
+        raise TrajectoryError(f"t: expected N ≥ 1 finite sample times (N,), got shape {t.shape}")
+    (table,) = batch_states(model, tau=tau)
+    if table.shape != (len(t), model.nq):
+        raise TrajectoryError(
+            f"tau: expected shape (N, nq) = ({len(t)}, {model.nq}) like t, got {table.shape}"
+        )
+    bad = np.flatnonzero(np.diff(t) <= 0.0)
+    if bad.size:
+        k = int(bad[0])
+        raise TrajectoryError(
+            f"t must be strictly increasing: t[{k + 1}] = {t[k + 1]!r} ≤ t[{k}] = {t[k]!r}"
+        )
+    N = len(t)
+    table = np.ascontiguousarray(table)
+    q = np.empty((N, model.nq))
+    qd = np.empty((N, model.nq))
+    qdd = np.empty((N, model.nq))
+    q[0], qd[0] = q0, qd0
+
+    for k in range(N):
+        # The torque of step k, held over [t_k, t_{k+1}).
+        def accel(s: float, qs: Array, qds: Array, tau_k: Array = table[k]) -> Array:
+            return forward_dynamics(model, qs, qds, tau_k, gravity=gravity)
+
+        if k == N - 1:
+            # Last sample: no step, only q̈ = FD(q, q̇, τ).
+            qdd[k] = accel(t[k], q[k], qd[k])
+            break
+        # K substeps of h = (t_{k+1} − t_k) / K; the first one's q̈ is FD(q_k, q̇_k, τ_k).
+        h = (t[k + 1] - t[k]) / substeps
+        qs, qds = q[k], qd[k]
+        for j in range(substeps):
+            qs, qds, a = _step(accel, t[k] + j * h, qs, qds, h, method)
+            if j == 0:
+                qdd[k] = a
+        if not (np.all(np.isfinite(qs)) and np.all(np.isfinite(qds))):
+            raise TrajectoryError(
+                f"simulation of '{model.name}' diverged in the step from t = {t[k]!r} to "
+                f"t = {t[k + 1]!r} s with {method}, {substeps} substep"
+                f"{'s' if substeps > 1 else ''}: the step is too large"
+            )
+        q[k + 1], qd[k + 1] = qs, qds
+    return Trajectory(*(_readonly(a) for a in (t, q, qd, qdd, table)))
+
+
+Acceleration = Callable[[float, Array, Array], Array]
+"""q̈(s, q, qd) at time s and state (q, qd) (forward dynamics with the step's torque)."""
+
+
+def _step(
+    accel: Acceleration, tk: float, qk: Array, qdk: Array, dt: float, method: str
+) -> tuple[Array, Array, Array]:
+    """One step of length ``dt`` from (qk, qdk) at time tk: (q_{k+1}, qd_{k+1}, q̈(tk, qk, qdk))."""
+    if method == "rk4":
+        # Classical RK4 on ẋ = (q̇, q̈(q, q̇)): four forward-dynamics calls per step.
+        a1 = accel(tk, qk, qdk)
+        q2, qd2 = qk + 0.5 * dt * qdk, qdk + 0.5 * dt * a1
+        a2 = accel(tk + 0.5 * dt, q2, qd2)
+        q3, qd3 = qk + 0.5 * dt * qd2, qdk + 0.5 * dt * a2
+        a3 = accel(tk + 0.5 * dt, q3, qd3)
+        q4, qd4 = qk + dt * qd3, qdk + dt * a3
+        a4 = accel(tk + dt, q4, qd4)
+        q_next = qk + dt / 6.0 * (qdk + 2.0 * qd2 + 2.0 * qd3 + qd4)
+        qd_next = qdk + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        return q_next, qd_next, a1
+    # Semi-implicit (symplectic) Euler: velocity first, then position with the new one.
+    a1 = accel(tk, qk, qdk)
+    qd_next = qdk + dt * a1
+    return qk + dt * qd_next, qd_next, a1
 
 
 @dataclass(frozen=True)
