@@ -28,6 +28,12 @@ file and the line (1 = the header) and column, e.g.::
 
 Files are read in chunks (:func:`iter_chunks`), so memory does not grow with the file's
 length; the result of the differentiation does not depend on the chunk size (bit for bit).
+
+Torque tables (the input of ``urdfdyn forward``, :func:`read_torques`) follow the same cell
+rules with other columns: ``t`` (required, strictly increasing, uniform or not) and ``tau_J``
+for every coordinate ``J`` (N*m or N), at least 2 rows; a ``tau_X`` column whose ``X`` is no
+coordinate is an error, every other column is ignored. :func:`trajectory_header` and
+:func:`format_rows` write a trajectory (t, q_J, qd_J, qdd_J) in the input format above.
 """
 
 from __future__ import annotations
@@ -51,6 +57,8 @@ __all__ = [
     "DEFAULT_CHUNK_ROWS",
     "Chunk",
     "Layout",
+    "TorqueLayout",
+    "Torques",
     "Trajectory",
     "atomic_output",
     "format_rows",
@@ -58,7 +66,10 @@ __all__ = [
     "iter_chunks",
     "output_header",
     "read_columns",
+    "read_torque_columns",
+    "read_torques",
     "read_trajectory",
+    "trajectory_header",
     "write_csv",
 ]
 
@@ -172,11 +183,8 @@ def _split_header(path: str, raw: bytes) -> list[str]:
     return [f.strip() for f in fields]
 
 
-def _parse_header(path: str, names: list[str], model: ModelLike, header_bytes: int) -> Layout:
-    joint_names = tuple(model.joint_names)
-    fixed, mimic, every = _fixed_and_mimic(model)
-    coord = {n: i for i, n in enumerate(joint_names)}
-
+def _check_names(path: str, names: list[str]) -> None:
+    """No empty and no duplicate column names."""
     seen: dict[str, int] = {}
     for i, name in enumerate(names):
         if name == "":
@@ -186,6 +194,14 @@ def _parse_header(path: str, names: list[str], model: ModelLike, header_bytes: i
                 f"{path}: line 1: duplicate column {name!r} (columns {seen[name] + 1} and {i + 1})"
             )
         seen[name] = i
+
+
+def _parse_header(path: str, names: list[str], model: ModelLike, header_bytes: int) -> Layout:
+    joint_names = tuple(model.joint_names)
+    fixed, mimic, every = _fixed_and_mimic(model)
+    coord = {n: i for i, n in enumerate(joint_names)}
+
+    _check_names(path, names)
 
     t_col: int | None = None
     groups: list[dict[int, int]] = [{}, {}, {}]  # level -> {coordinate: column}
@@ -273,7 +289,8 @@ def _open(path: str | os.PathLike[str]) -> io.BufferedReader:
         raise TrajectoryError(f"{name}: cannot read ({e.strerror or e})") from None
 
 
-def _read_header(path: str, fb: io.BufferedReader, model: ModelLike) -> Layout:
+def _header_names(path: str, fb: io.BufferedReader) -> tuple[list[str], int]:
+    """(column names, size of the header line in bytes) of the open file ``fb``."""
     try:
         raw = fb.readline()
     except OSError as e:  # e.g. EISDIR on some platforms
@@ -282,7 +299,12 @@ def _read_header(path: str, fb: io.BufferedReader, model: ModelLike) -> Layout:
         raise TrajectoryError(f"{path}: the file is empty")
     if not raw.strip() and not any(line.strip() for line in fb):
         raise TrajectoryError(f"{path}: the file is empty (only blank lines)")
-    return _parse_header(path, _split_header(path, raw), model, len(raw))
+    return _split_header(path, raw), len(raw)
+
+
+def _read_header(path: str, fb: io.BufferedReader, model: ModelLike) -> Layout:
+    names, header_bytes = _header_names(path, fb)
+    return _parse_header(path, names, model, header_bytes)
 
 
 def read_columns(path: str | os.PathLike[str], model: ModelLike) -> Layout:
@@ -336,7 +358,9 @@ class _Raw:
 class _Reader:
     """Parses the data rows of one file chunk by chunk (after the header)."""
 
-    def __init__(self, layout: Layout, fb: io.BufferedReader, chunk_rows: int) -> None:
+    def __init__(
+        self, layout: Layout | TorqueLayout, fb: io.BufferedReader, chunk_rows: int
+    ) -> None:
         self.layout = layout
         self.fb = fb
         self.chunk_rows = chunk_rows
@@ -725,6 +749,174 @@ def read_trajectory(
 
 
 # --------------------------------------------------------------------------------------------
+# Torque tables (the input of ``urdfdyn forward``)
+
+
+@dataclass(frozen=True)
+class TorqueLayout:
+    """How the columns of a torque CSV map onto a model: ``t`` and one ``tau_J`` per coordinate.
+
+    Column indices are 0-based positions in a row.
+    """
+
+    path: str
+    """The file name, as given (used in messages)."""
+    header: tuple[str, ...]
+    """The column names, whitespace stripped."""
+    joint_names: tuple[str, ...]
+    """The model's coordinates, the order of the tau array."""
+    t: int
+    tau: tuple[int, ...]
+    """Column of ``tau_J`` for every coordinate J, in model order."""
+    ignored: tuple[str, ...]
+    """Names of the columns that are not used, in file order."""
+    header_bytes: int
+    """Size of the header line in bytes (where the data starts)."""
+
+    @property
+    def ncols(self) -> int:
+        """Number of fields every row must have."""
+        return len(self.header)
+
+    @property
+    def used(self) -> tuple[int, ...]:
+        """The parsed columns in array order: t, then tau in model order."""
+        return (self.t, *self.tau)
+
+    def describe(self, col: int) -> str:
+        """``column 'name'`` for messages."""
+        return f"column {self.header[col]!r}"
+
+
+@dataclass(frozen=True)
+class Torques:
+    """A torque table in memory (see :func:`read_torques`)."""
+
+    layout: TorqueLayout
+    t: np.ndarray
+    """(N,) sample times, s, strictly increasing (N >= 2)."""
+    tau: np.ndarray
+    """(N, nq) joint forces in ``model.joint_names`` order (N*m or N)."""
+    t_text: list[str]
+    """The t cells exactly as written (whitespace stripped)."""
+
+    @property
+    def n_rows(self) -> int:
+        """Number of rows N."""
+        return int(self.t.shape[0])
+
+
+_TAU = "tau_"
+
+
+def _parse_torque_header(
+    path: str, names: list[str], model: ModelLike, header_bytes: int
+) -> TorqueLayout:
+    joint_names = tuple(model.joint_names)
+    fixed, mimic, every = _fixed_and_mimic(model)
+    coord = {n: i for i, n in enumerate(joint_names)}
+    _check_names(path, names)
+
+    t_col: int | None = None
+    tau_col: dict[int, int] = {}  # coordinate -> column
+    ignored: list[str] = []
+    for i, name in enumerate(names):
+        if name == "t":
+            t_col = i
+            continue
+        if not name.startswith(_TAU):
+            ignored.append(name)
+            continue
+        joint = name[len(_TAU):]
+        where = f"{path}: line 1, column {name!r}"
+        if joint not in every:
+            guess = difflib.get_close_matches(joint, joint_names, n=1)
+            hint = f" (did you mean {_TAU + guess[0]!r}?)" if guess else ""
+            raise TrajectoryError(f"{where}: no joint named {joint!r}{hint}")
+        if joint in fixed:
+            raise TrajectoryError(f"{where}: joint {joint!r} is fixed and has no coordinate")
+        if joint in mimic:
+            raise TrajectoryError(f"{where}: {mimic[joint]}")
+        if joint not in coord:  # pragma: no cover - a joint neither moving, fixed nor mimic
+            raise TrajectoryError(f"{where}: joint {joint!r} is not a coordinate of the model")
+        tau_col[coord[joint]] = i
+
+    if t_col is None:
+        raise TrajectoryError(
+            f"{path}: line 1: missing column 't' (the sample times; step k is t[k+1] - t[k])"
+        )
+    gone = [f"{_TAU + j!r}" for k, j in enumerate(joint_names) if k not in tau_col]
+    if gone:
+        s = "s" if len(gone) > 1 else ""
+        raise TrajectoryError(f"{path}: line 1: missing column{s} {', '.join(gone)}")
+    return TorqueLayout(
+        path=path, header=tuple(names), joint_names=joint_names, t=t_col,
+        tau=tuple(tau_col[k] for k in range(len(joint_names))), ignored=tuple(ignored),
+        header_bytes=header_bytes,
+    )
+
+
+def read_torque_columns(path: str | os.PathLike[str], model: ModelLike) -> TorqueLayout:
+    """Read and check the header of the torque CSV ``path`` against ``model``.
+
+    Raises :class:`~urdfdyn.errors.TrajectoryError` for a missing or empty file, duplicate
+    columns, no ``t`` column, a ``tau_`` column naming no coordinate (unknown, fixed or
+    coupled mimic joint), or a missing ``tau_`` column.
+    """
+    name = os.fspath(path)
+    with _open(name) as fb:
+        names, header_bytes = _header_names(name, fb)
+        return _parse_torque_header(name, names, model, header_bytes)
+
+
+def read_torques(
+    path: str | os.PathLike[str], model: ModelLike, chunk_rows: int = DEFAULT_CHUNK_ROWS
+) -> Torques:
+    """Read the torque CSV ``path`` (a ``t`` column and ``tau_J`` for every coordinate J of
+    ``model``, any column order, other columns ignored) into memory.
+
+    The cells obey the rules of :func:`iter_chunks` (finite numbers, quoting, blank lines only
+    at the end); ``t`` must be strictly increasing (uniform or not) and there must be at least
+    2 rows (one step). Only the used columns are kept in memory, parsed ``chunk_rows`` at a
+    time. Raises :class:`~urdfdyn.errors.TrajectoryError` with a one-line message naming the
+    file, the line (1 = the header) and the column.
+    """
+    chunk_rows = _check_chunk_rows(chunk_rows)
+    name = os.fspath(path)
+    with _open(name) as fb:
+        names, header_bytes = _header_names(name, fb)
+        layout = _parse_torque_header(name, names, model, header_bytes)
+        blocks: list[np.ndarray] = []
+        t_text: list[str] = []
+        for raw in _Reader(layout, fb, chunk_rows):
+            assert raw.t_text is not None
+            # t strictly increasing, across the chunk boundary too.
+            t = raw.values[:, 0]
+            if blocks:
+                t = np.concatenate([blocks[-1][-1:, 0], t])
+            bad = np.flatnonzero(np.diff(t) <= 0)
+            if bad.size:
+                i = int(bad[0]) + (0 if blocks else 1)  # row of the chunk that is not greater
+                line = raw.first_line + i
+                before = raw.t_text[i - 1] if i > 0 else t_text[-1]
+                raise TrajectoryError(
+                    f"{name}: line {line}, column 't': t = {raw.t_text[i]} is not greater "
+                    f"than t = {before} on line {line - 1} (t must be strictly increasing)"
+                )
+            blocks.append(raw.values)
+            t_text += raw.t_text
+    values = np.concatenate(blocks) if blocks else np.empty((0, len(layout.used)))
+    n = values.shape[0]
+    if n == 0:
+        raise TrajectoryError(f"{name}: no data rows after the header")
+    if n < 2:
+        raise TrajectoryError(
+            f"{name}: 1 data row; integrating needs at least 2 (a step is t[k+1] - t[k])"
+        )
+    return Torques(layout, values[:, 0].copy(), values[:, 1:].copy(), t_text)
+
+
+# --------------------------------------------------------------------------------------------
 # Output
 
 
@@ -738,6 +930,20 @@ def output_header(joint_names: Sequence[str], with_t: bool) -> str:
     """
     buf = io.StringIO()
     cols = (["t"] if with_t else []) + [f"tau_{j}" for j in joint_names]
+    csv.writer(buf, lineterminator="\n").writerow(cols)
+    return buf.getvalue()
+
+
+def trajectory_header(joint_names: Sequence[str], with_t: bool = True) -> str:
+    """The header line of a trajectory CSV as ``urdfdyn inverse`` reads it: ``t`` (if
+    ``with_t``), then ``q_J``, ``qd_J``, ``qdd_J`` for every coordinate, each group in model
+    order. Names are quoted CSV-style only when they need it.
+
+    >>> trajectory_header(["a", "b"])
+    't,q_a,q_b,qd_a,qd_b,qdd_a,qdd_b\\n'
+    """
+    buf = io.StringIO()
+    cols = (["t"] if with_t else []) + [p + j for p in _LEVEL_PREFIX for j in joint_names]
     csv.writer(buf, lineterminator="\n").writerow(cols)
     return buf.getvalue()
 
