@@ -1,5 +1,5 @@
-"""``urdfdyn``: inverse dynamics of URDF robots along CSV trajectories, model summaries, and
-the comparison with Pinocchio.
+"""``urdfdyn``: inverse dynamics of URDF robots along CSV trajectories, forward simulation of
+torque tables, model summaries, and the comparison with Pinocchio.
 
 Exit status: 0 success, 1 ``validate`` found a difference, 2 bad input (one line on stderr),
 130 interrupted, 141 stdout closed early (broken pipe).
@@ -49,6 +49,45 @@ Errors (exit status 2) are one line on stderr naming the file, the line (the
   written (an existing OUT.csv stays untouched)."""
 
 
+FORWARD_CONTRACT = """\
+TORQUES.csv (comma-separated, UTF-8; header, column order, whitespace, CRLF,
+  "quoting", blank lines and cells as for `urdfdyn inverse`):
+  * t            required: sample times [s], strictly increasing, uniform or
+                 not; at least 2 rows. Step k is [t_k, t_k+1), of length
+                 t_k+1 - t_k.
+  * tau_J        required for every coordinate J of the model (listed by
+                 `urdfdyn info`, in q order), matched by name: N*m for
+                 revolute and continuous joints, N for prismatic ones.
+                 Zero-order hold: row k acts over the whole step k; the last
+                 row only sets qdd on the last output row. A tau_ column that
+                 names no joint, a fixed joint or a coupled mimic joint is an
+                 error. (The output of `urdfdyn inverse` with a t column is
+                 such a file.)
+  * Every other column is ignored (listed once on stderr). Every used cell
+    must be a finite number.
+Initial state at t_0: --q0 is required, --qd0 defaults to zeros. Each takes
+  either nq numbers in q order, separated by spaces or commas, or NAME=VALUE
+  for every coordinate (any order). Write --q0=-1e-3,0.5 when the first value
+  is negative and not a plain decimal like -0.5.
+Integration: fixed steps, the sample intervals themselves, each split into
+  --substeps K equal substeps (default 1) of --method rk4 (classical 4th order
+  Runge-Kutta, 4 forward-dynamics calls per substep; default) or
+  semi_implicit_euler (1st order, qd first then q, 1 call per substep), the
+  torque held. Forward dynamics solves M(q) qdd = tau - C(q,qd) qd - N(q) by
+  Cholesky. A state that becomes non-finite is an error (use more substeps).
+Output CSV (stdout, or OUT.csv written atomically with -o): the input format
+  of `urdfdyn inverse`, one row per input row: t (its cells copied exactly as
+  written), then q_J, qd_J, qdd_J for every coordinate in model order, each
+  printed as Python's repr(float). Row 0 is the initial state; qdd_J on row k
+  is the forward dynamics FD(q_k, qd_k, tau_k), so
+    urdfdyn inverse ROBOT.urdf OUT.csv
+  (same --gravity) gives back the torques of TORQUES.csv up to rounding.
+Errors (exit status 2) are one line on stderr naming the file, the line (the
+  header is line 1) and the column at fault; the whole TORQUES.csv is checked
+  before anything is written, and with -o nothing is written on any error (an
+  existing OUT.csv stays untouched)."""
+
+
 class _Formatter(argparse.RawDescriptionHelpFormatter):
     """Keeps the epilog's layout; descriptions are wrapped by :func:`_wrap`."""
 
@@ -76,6 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=(
             "commands:\n"
             "  urdfdyn inverse ROBOT.urdf TRAJ.csv [-o OUT.csv]  torques along a trajectory\n"
+            "  urdfdyn forward ROBOT.urdf TORQUES.csv --q0 Q..   simulate a torque table\n"
             "  urdfdyn info ROBOT.urdf [--json]                  joints, links, masses, tree\n"
             "  urdfdyn validate ROBOT.urdf [TRAJ.csv]            compare with Pinocchio\n\n"
             + CSV_CONTRACT + "\n\n"
@@ -106,6 +146,34 @@ def build_parser() -> argparse.ArgumentParser:
                      default=None, help="gravity in the base frame [m/s^2] (default 0 0 -9.81)")
     inv.add_argument("--chunk-rows", type=int, default=None, metavar="N",
                      help="rows per chunk (default 16384); the output does not depend on it")
+
+    fwd = sub.add_parser(
+        "forward",
+        help="forward simulation: integrate a CSV torque table from an initial state",
+        description=_wrap(
+            "Integrate the equations of motion of ROBOT.urdf from the initial state (--q0, "
+            "--qd0) at the first time of TORQUES.csv, the torque of each row held until the "
+            "next row, and write t, q, qd, qdd at every row in the CSV format that "
+            "`urdfdyn inverse` reads. A progress bar is shown on stderr when it is a terminal."
+        ),
+        formatter_class=_Formatter,
+        epilog=FORWARD_CONTRACT,
+    )
+    fwd.add_argument("robot", metavar="ROBOT.urdf")
+    fwd.add_argument("torques", metavar="TORQUES.csv")
+    fwd.add_argument("--q0", nargs="+", required=True, metavar="Q",
+                     help="initial positions: nq values in q order, or NAME=VALUE for every "
+                          "coordinate [rad or m]")
+    fwd.add_argument("--qd0", nargs="+", default=None, metavar="QD",
+                     help="initial velocities, same forms [rad/s or m/s] (default zeros)")
+    fwd.add_argument("-o", "--output", metavar="OUT.csv",
+                     help="write here (atomically) instead of stdout")
+    fwd.add_argument("--method", choices=("rk4", "semi_implicit_euler"), default="rk4",
+                     help="integrator (default rk4)")
+    fwd.add_argument("--substeps", type=int, default=1, metavar="K",
+                     help="equal substeps per sample interval, torque held (default 1)")
+    fwd.add_argument("--gravity", nargs=3, type=float, metavar=("GX", "GY", "GZ"),
+                     default=None, help="gravity in the base frame [m/s^2] (default 0 0 -9.81)")
 
     info = sub.add_parser(
         "info",
@@ -160,6 +228,8 @@ def _run(argv: Sequence[str] | None) -> int:
     args = build_parser().parse_args(argv)
     if args.command == "inverse":
         from .inverse import run
+    elif args.command == "forward":
+        from .forward import run
     elif args.command == "info":
         from .info import run
     else:

@@ -1,0 +1,147 @@
+"""``urdfdyn forward ROBOT.urdf TORQUES.csv --q0 ... [--qd0 ...] [-o OUT.csv]``: integrate a
+torque table from an initial state and write t, q, qd, qdd as ``urdfdyn inverse`` reads them."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import math
+import os
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from ._common import CliError, Progress, finite_vector, load_model, note, use_utf8
+
+BLOCK_ROWS = 1024
+"""Rows integrated (and written) per call of urdfdyn.simulate.simulate_sampled."""
+
+
+def parse_state(tokens: Sequence[str] | None, model: Any, option: str) -> list[float] | None:
+    """The values of ``--q0``/``--qd0`` in model.joint_names order (None if not given).
+
+    ``tokens``: the option's arguments, each split further at commas. Either nq plain numbers
+    (q order) or NAME=VALUE for every coordinate exactly once (any order, split at the last
+    '='); a mix, a wrong count, an unknown, repeated or missing name, or a value that is not a
+    finite number is a CliError naming the option.
+    """
+    if tokens is None:
+        return None
+    items = [item.strip() for token in tokens for item in token.split(",")]
+    names = tuple(model.joint_names)
+    order = f"({', '.join(names)})" if names else "(the model has no coordinates)"
+    if any(item == "" for item in items):
+        raise CliError(f"{option}: empty value in {' '.join(tokens)!r}")
+    named = ["=" in item for item in items]
+
+    def number(text: str, what: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise CliError(f"{option}: {what}: {text!r} is not a number") from None
+        if not math.isfinite(v):
+            raise CliError(f"{option}: {what}: {text!r} is not a finite number")
+        return v
+
+    if not any(named):
+        if len(items) != len(names):
+            raise CliError(
+                f"{option}: expected {len(names)} value{'s' if len(names) != 1 else ''}, one "
+                f"per coordinate in q order {order}, got {len(items)}"
+            )
+        return [number(v, f"value {k + 1} ({names[k]!r})") for k, v in enumerate(items)]
+    if not all(named):
+        raise CliError(
+            f"{option}: give either {len(names)} plain values in q order or NAME=VALUE for "
+            f"every coordinate, not a mix"
+        )
+    coord = {n: k for k, n in enumerate(names)}
+    values: dict[int, float] = {}
+    for item in items:
+        name, text = (s.strip() for s in item.rsplit("=", 1))
+        if name not in coord:
+            mimic = next(
+                (j for j in getattr(model, "joints", ()) if j.name == name and j.mimic), None
+            )
+            why = (
+                f"joint {name!r} is a coupled mimic of {mimic.mimic.joint!r}"
+                if mimic is not None else f"no coordinate named {name!r}"
+            )
+            raise CliError(f"{option}: {why} (coordinates: {', '.join(names)})")
+        if coord[name] in values:
+            raise CliError(f"{option}: {name!r} given twice")
+        values[coord[name]] = number(text, repr(name))
+    gone = [repr(n) for k, n in enumerate(names) if k not in values]
+    if gone:
+        raise CliError(f"{option}: missing {', '.join(gone)} (every coordinate needs a value)")
+    return [values[k] for k in range(len(names))]
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from urdfdyn import trajectory
+    from urdfdyn.errors import SingularMassMatrixError, UrdfdynError
+    from urdfdyn.simulate import simulate_sampled
+
+    gravity = finite_vector(args.gravity, "--gravity")
+    kwargs = {} if gravity is None else {"gravity": gravity}
+    if args.substeps < 1:
+        raise CliError(f"--substeps: must be at least 1, got {args.substeps}")
+
+    model = load_model(args.robot)
+    q0 = parse_state(args.q0, model, "--q0")
+    qd0 = parse_state(args.qd0, model, "--qd0")
+    q0_arr = np.asarray(q0, dtype=float)
+    qd0_arr = np.zeros(model.nq) if qd0 is None else np.asarray(qd0, dtype=float)
+    try:
+        # The whole table is read (and checked) before anything is integrated or written.
+        torques = trajectory.read_torques(args.torques, model)
+        layout = torques.layout
+        if layout.ignored:
+            names = ", ".join(repr(c) for c in layout.ignored)
+            s = "s" if len(layout.ignored) > 1 else ""
+            note(f"{args.torques}: ignoring column{s} {names}")
+        if args.output is None:
+            use_utf8(sys.stdout)
+            sink: contextlib.AbstractContextManager = contextlib.nullcontext(sys.stdout)
+        else:
+            sink = trajectory.atomic_output(args.output)
+        progress = Progress(os.path.getsize(args.torques)) if Progress.wanted() else None
+        n = torques.n_rows
+        header = trajectory.trajectory_header(model.joint_names)
+        with sink as out:
+            q, qd = q0_arr, qd0_arr
+            for a in range(0, n, BLOCK_ROWS):
+                # Rows a..b (b included: the next block's first state); the last block ends at n-1.
+                b = min(a + BLOCK_ROWS, n - 1)
+                try:
+                    sim = simulate_sampled(
+                        model, q, qd, torques.t[a:b + 1], torques.tau[a:b + 1],
+                        method=args.method, substeps=args.substeps, **kwargs,
+                    )
+                except SingularMassMatrixError as e:
+                    raise CliError(f"{args.robot}: {e}") from None
+                except UrdfdynError as e:
+                    raise CliError(f"{args.torques}: {e} (try --substeps)") from None
+                end = b + 1 if b == n - 1 else b  # rows [a, end) are final
+                rows = np.hstack([sim.q, sim.qd, sim.qdd])[: end - a]
+                out.write(header + trajectory.format_rows(rows, torques.t_text[a:end]))
+                header = ""
+                q, qd = sim.q[-1], sim.qd[-1]
+                if progress is not None:
+                    progress.update(end, os.path.getsize(args.torques) * end // n)
+                if end == n:
+                    break
+            if args.output is None:
+                out.flush()
+    except UrdfdynError as e:
+        raise CliError(str(e)) from None
+    except BrokenPipeError:
+        raise
+    except OSError as e:
+        where = args.output if args.output is not None else "<stdout>"
+        raise CliError(f"{e.filename or where}: {e.strerror or e}") from None
+    if progress is not None:
+        progress.close()
+    return 0
