@@ -176,7 +176,8 @@ def simulate_sampled(
     if bad.size:
         k = int(bad[0])
         raise TrajectoryError(
-            f"t must be strictly increasing: t[{k + 1}] = {t[k + 1]!r} ≤ t[{k}] = {t[k]!r}"
+            f"t must be strictly increasing: t[{k + 1}] = {float(t[k + 1])!r} ≤ "
+            f"t[{k}] = {float(t[k])!r}"
         )
     N = len(t)
     table = np.ascontiguousarray(table)
@@ -197,14 +198,22 @@ def simulate_sampled(
         # K substeps of h = (t_{k+1} − t_k) / K; the first one's q̈ is FD(q_k, q̇_k, τ_k).
         h = (t[k + 1] - t[k]) / substeps
         qs, qds = q[k], qd[k]
-        for j in range(substeps):
-            qs, qds, a = _step(accel, t[k] + j * h, qs, qds, h, method)
-            if j == 0:
-                qdd[k] = a
-        if not (np.all(np.isfinite(qs)) and np.all(np.isfinite(qds))):
+        try:
+            # Overflow shows up as a non-finite state, or as a non-finite stage state that
+            # forward_dynamics rejects (the only TrajectoryError it can raise here: the state
+            # at t_k and the torque are finite): the step is too large, reported below.
+            with np.errstate(over="ignore", invalid="ignore"):
+                for j in range(substeps):
+                    qs, qds, a = _step(accel, t[k] + j * h, qs, qds, h, method)
+                    if j == 0:
+                        qdd[k] = a
+            finite = bool(np.all(np.isfinite(qs)) and np.all(np.isfinite(qds)))
+        except TrajectoryError:
+            finite = False
+        if not finite:
             raise TrajectoryError(
-                f"simulation of '{model.name}' diverged in the step from t = {t[k]!r} to "
-                f"t = {t[k + 1]!r} s with {method}, {substeps} substep"
+                f"simulation of '{model.name}' diverged in the step from t = {float(t[k])!r} "
+                f"to t = {float(t[k + 1])!r} s with {method}, {substeps} substep"
                 f"{'s' if substeps > 1 else ''}: the step is too large"
             )
         q[k + 1], qd[k + 1] = qs, qds
