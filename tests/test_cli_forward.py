@@ -177,7 +177,7 @@ def test_round_trip_panda_from_its_inverse_dynamics(tmp_path, panda_files_forwar
     _, sim = read_table(traj)
     for j in names:
         dev = float(np.max(np.abs(sim[f"q_{j}"] - ref[f"q_{j}"])))
-        assert dev < 2e-3, f"q_{j}: simulated vs original trajectory differ by {dev:.3g}"
+        assert dev < 1e-3, f"q_{j}: simulated vs original trajectory differ by {dev:.3g}"
 
 
 @pytest.fixture(scope="module")
@@ -213,7 +213,7 @@ def test_pendulum_released_from_rest_matches_the_exact_solution(tmp_path):
     exact = exact_pendulum(t, theta0)
     s1 = _release(tmp_path, t, theta0)
     err1 = float(np.max(np.abs(s1[:, 0] - exact)))
-    assert err1 < 1e-7, f"rk4, 1 substep: theta error {err1:.3g}"
+    assert err1 < 1e-9, f"rk4, 1 substep: theta error {err1:.3g}"
     s4 = _release(tmp_path, t, theta0, "--substeps", "4")
     err4 = float(np.max(np.abs(s4[:, 0] - exact)))
     assert err4 < err1 / 100, f"rk4, 4 substeps: theta error {err4:.3g} vs {err1:.3g}"
@@ -234,7 +234,7 @@ def test_pendulum_on_a_non_uniform_grid(tmp_path):
     t = np.cumsum(np.r_[0.0, rng.uniform(0.5e-3, 3e-3, 1500)])
     s = _release(tmp_path, t, 1.0)
     err = float(np.max(np.abs(s[:, 0] - exact_pendulum(t, 1.0))))
-    assert err < 1e-7, f"theta error on a non-uniform grid: {err:.3g}"
+    assert err < 1e-9, f"theta error on a non-uniform grid: {err:.3g}"
 
 
 def test_semi_implicit_euler_energy_stays_bounded(tmp_path):
@@ -247,11 +247,11 @@ def test_semi_implicit_euler_energy_stays_bounded(tmp_path):
     energy = 0.5 * s[:, 1] ** 2 - w2 * np.cos(s[:, 0])
     swing = w2 * (1 - math.cos(theta0))  # the kinetic energy exchanged
     drift = np.abs(energy - energy[0]) / swing
-    assert float(np.max(drift)) < 0.02, f"energy error {np.max(drift):.3g} of the swing"
+    assert float(np.max(drift)) < 5e-3, f"energy error {np.max(drift):.3g} of the swing"
     first, last = float(np.max(drift[:1000])), float(np.max(drift[-1000:]))
     assert last < 1.5 * first, f"energy drifts: {first:.3g} in the first s, {last:.3g} in the last"
     err = float(np.max(np.abs(s[:, 0] - exact_pendulum(t, theta0))))
-    assert 1e-4 < err < 5e-2, f"semi-implicit Euler theta error {err:.3g} (first order)"
+    assert 5e-4 < err < 5e-3, f"semi-implicit Euler theta error {err:.3g} (first order)"
 
 
 # --- errors ----------------------------------------------------------------------------------

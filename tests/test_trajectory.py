@@ -23,7 +23,10 @@ from urdfdyn.trajectory import (
     iter_chunks,
     output_header,
     read_columns,
+    read_torque_columns,
+    read_torques,
     read_trajectory,
+    trajectory_header,
     write_csv,
 )
 
@@ -413,3 +416,96 @@ def test_chunk_unpacks_to_four_arrays(tmp_path):
     assert isinstance(c, Chunk)
     t, q, qd, qdd = c
     assert t.shape == (5,) and q.shape == qd.shape == qdd.shape == (5, 2)
+
+
+# --- torque tables (urdfdyn forward) ---------------------------------------------------------
+
+
+def test_torques_by_name_any_order_ignored_columns(tmp_path):
+    text = ' tau_b ,note,t,"tau_a"\r\n1,x,0.5,2\r\n3,y,0.75,4\r\n\r\n'
+    p = write(tmp_path, "\ufeff" + text, newline="\n")
+    for chunk_rows in (1, 2, 100):
+        tq = read_torques(p, MODEL, chunk_rows=chunk_rows)
+        assert tq.t.tolist() == [0.5, 0.75] and tq.t_text == ["0.5", "0.75"]
+        assert tq.tau.tolist() == [[2.0, 1.0], [4.0, 3.0]]
+        assert tq.n_rows == 2 and tq.layout.ignored == ("note",)
+    layout = read_torque_columns(p, MODEL)
+    assert layout.t == 2 and layout.tau == (3, 0) and layout.used == (2, 3, 0)
+
+
+def test_torques_big_file_in_chunks(tmp_path):
+    rng = np.random.default_rng(0)
+    t = np.cumsum(rng.uniform(1e-4, 1e-3, 500))
+    tau = rng.normal(size=(500, 2))
+    p = write(tmp_path, csv_text(["tau_a", "t", "tau_b"],
+                                 np.column_stack([tau[:, 0], t, tau[:, 1]]).tolist()))
+    for chunk_rows in (1, 7, 499, 500, 16384):
+        tq = read_torques(p, MODEL, chunk_rows=chunk_rows)
+        assert np.array_equal(tq.t, t) and np.array_equal(tq.tau, tau), chunk_rows
+
+
+@pytest.mark.parametrize(
+    ("header", "expected"),
+    [
+        ("t,tau_a,tau_b,tau_c", "line 1, column 'tau_c': no joint named 'c'"),
+        ("t,tau_a,tau_bb", "column 'tau_bb': no joint named 'bb' (did you mean 'tau_b'?)"),
+        ("t,tau_a,tau_b,tau_tool", "column 'tau_tool': joint 'tool' is fixed"),
+        ("t,tau_a,tau_b,tau_m", "column 'tau_m': joint 'm' is a coupled mimic of 'a'"),
+        ("t,tau_a", "line 1: missing column 'tau_b'"),
+        ("t,q_a,q_b", "line 1: missing columns 'tau_a', 'tau_b'"),
+        ("tau_a,tau_b", "line 1: missing column 't'"),
+        ("t,tau_a,tau_b,tau_a", "duplicate column 'tau_a' (columns 2 and 4)"),
+        ("t,tau_a,tau_b,", "line 1, column 4: empty column name"),
+        ("t,tau_a,tau_b,tau_", "column 'tau_': no joint named ''"),
+    ],
+)
+def test_torque_header_errors(tmp_path, header, expected):
+    n = len(header.split(","))
+    p = write(tmp_path, header + "\n" + ",".join(["0"] * n) + "\n" + ",".join(["1"] * n) + "\n")
+    for read in (read_torque_columns, read_torques):
+        with pytest.raises(TrajectoryError) as e:
+            read(p, MODEL)
+        assert str(e.value).startswith(f"{p}: ") and expected in str(e.value), str(e.value)
+        assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("chunk_rows", [1, 2, 3, 100])
+@pytest.mark.parametrize(("i", "value"), [(1, 0.0), (4, 0.003), (6, 0.001), (9, 0.008)])
+def test_torque_time_must_increase(tmp_path, chunk_rows, i, value):
+    rows = [[k / 1000, 1.0, 2.0] for k in range(10)]
+    rows[i][0] = value
+    p = write(tmp_path, csv_text(["t", "tau_a", "tau_b"], rows))
+    with pytest.raises(TrajectoryError) as e:
+        read_torques(p, MODEL, chunk_rows=chunk_rows)
+    line = i + 2
+    bad = line if rows[i][0] <= rows[i - 1][0] else line + 1
+    msg = str(e.value)
+    assert msg.startswith(f"{p}: line {bad}, column 't': t = "), msg
+    assert f"on line {bad - 1} (t must be strictly increasing)" in msg
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("t,tau_a,tau_b\n", "no data rows after the header"),
+        ("t,tau_a,tau_b\n0,1,2\n", "1 data row; integrating needs at least 2"),
+        ("t,tau_a,tau_b\n0,1,2\n1,nan,2\n", "line 3, column 'tau_a': 'nan' is not a finite"),
+        ("t,tau_a,tau_b\n0,1,2\n1,2\n", "line 3: 2 fields, expected 3"),
+        ("t,tau_a,tau_b\n0,1,\n1,2,3\n", "line 2, column 'tau_b': empty cell"),
+        ("", "the file is empty"),
+    ],
+)
+def test_torque_cell_and_length_errors(tmp_path, text, expected):
+    p = write(tmp_path, text)
+    with pytest.raises(TrajectoryError) as e:
+        read_torques(p, MODEL)
+    assert str(e.value).startswith(f"{p}: ") and expected in str(e.value), str(e.value)
+
+
+def test_trajectory_header_is_what_the_reader_reads(tmp_path):
+    assert trajectory_header(["a", "b"]) == "t,q_a,q_b,qd_a,qd_b,qdd_a,qdd_b\n"
+    assert trajectory_header(["x,y"], with_t=False) == '"q_x,y","qd_x,y","qdd_x,y"\n'
+    rows = np.arange(12.0).reshape(2, 6)
+    p = write(tmp_path, trajectory_header(MODEL.joint_names) + format_rows(rows, ["0", "1"]))
+    tr = read_trajectory(p, MODEL)
+    assert np.array_equal(np.hstack([tr.q, tr.qd, tr.qdd]), rows)
