@@ -17,7 +17,7 @@ from robotdata import ROBOTS, example_robot_data_dir
 
 import urdfdyn
 from urdfdyn import dynamics, lagrangian
-from urdfdyn.simulate import Trajectory, simulate
+from urdfdyn.simulate import Trajectory, simulate, simulate_sampled
 
 # The Panda mounted on a ceiling (gravity along +z of its base): q = 0, the arm straight
 # along +z, is then a stable equilibrium and the arm swings without whipping its wrist.
@@ -191,3 +191,78 @@ def test_bad_arguments():
         simulate(model, q0, qd0, lambda t, q, qd: np.full(model.nq, np.nan), 1e-3, n_steps=2)
     with pytest.raises(ValueError, match="method"):
         simulate(model, q0, qd0, zeros, 1e-3, method="euler")
+
+
+# --------------------------------------------------------------------------- sampled tables
+
+
+def _sampled_case():
+    model = _panda()
+    q0, qd0 = _swing_start(model)
+    rng = np.random.default_rng(4)
+    n = 60
+    tau = rng.normal(0.0, 2.0, (n, model.nq))
+    tau[:, -1] = rng.normal(0.0, 0.05, n)  # the light finger
+    return model, q0, qd0, tau
+
+
+@pytest.mark.parametrize("method", ["rk4", "semi_implicit_euler"])
+def test_sampled_on_a_uniform_grid_is_simulate(method):
+    """simulate_sampled on t_k = k dt takes the steps of simulate on the first N−1 rows;
+    qdd is FD(q_k, q̇_k, τ_k) at every row, the last row's torque included."""
+    model, q0, qd0, tau = _sampled_case()
+    dt = 2e-3
+    t = 0.5 + np.arange(len(tau)) * dt  # the grid need not start at 0
+    got = simulate_sampled(model, q0, qd0, t, tau, method=method, gravity=CEILING)
+    ref = simulate(model, q0, qd0, tau[:-1], dt, method=method, gravity=CEILING)
+    scale = 1 + np.abs(ref.qd).max()
+    assert np.abs(got.q - ref.q).max() <= 1e-12 * scale, "q: sampled vs simulate"
+    assert np.abs(got.qd - ref.qd).max() <= 1e-11 * scale, "qd: sampled vs simulate"
+    assert np.array_equal(got.t, t) and np.array_equal(got.tau, tau)
+    back = dynamics.inverse_dynamics(model, got.q, got.qd, got.qdd, gravity=CEILING)
+    err = np.abs(back - tau).max() / np.abs(tau).max()
+    assert err <= 1e-9, f"ID(q, qd, qdd) vs the torque rows: relative {err:.3g}"
+
+
+def test_sampled_substeps_and_non_uniform_grid():
+    """K substeps of an interval are K steps of simulate with the row repeated K times, on a
+    non-uniform grid too (each interval its own step)."""
+    model, q0, qd0, tau = _sampled_case()
+    t = np.array([0.0, 1e-3, 4e-3, 4.5e-3])
+    got = simulate_sampled(model, q0, qd0, t, tau[:4], substeps=3, gravity=CEILING)
+    q, qd = q0, qd0
+    for k in range(3):
+        dt = (t[k + 1] - t[k]) / 3
+        ref = simulate(model, q, qd, np.repeat(tau[k:k + 1], 3, axis=0), dt, gravity=CEILING)
+        q, qd = ref.q[-1], ref.qd[-1]
+        assert np.abs(got.q[k + 1] - q).max() <= 1e-13, f"q after interval {k} (3 substeps)"
+        assert np.abs(got.qd[k + 1] - qd).max() <= 1e-12, f"qd after interval {k}"
+        q, qd = got.q[k + 1], got.qd[k + 1]
+
+
+def test_sampled_in_pieces_is_bit_identical():
+    """Integrating rows [0, 31] then [31, N) from the state at row 31 changes no bit (the CLI
+    integrates in blocks)."""
+    model, q0, qd0, tau = _sampled_case()
+    t = np.cumsum(np.r_[0.0, np.random.default_rng(2).uniform(1e-3, 3e-3, len(tau) - 1)])
+    whole = simulate_sampled(model, q0, qd0, t, tau, gravity=CEILING)
+    a = simulate_sampled(model, q0, qd0, t[:32], tau[:32], gravity=CEILING)
+    b = simulate_sampled(model, a.q[-1], a.qd[-1], t[31:], tau[31:], gravity=CEILING)
+    for name in ("q", "qd", "qdd"):
+        joined = np.concatenate([getattr(a, name)[:-1], getattr(b, name)])
+        assert np.array_equal(joined, getattr(whole, name)), name
+
+
+def test_sampled_bad_arguments():
+    model, q0, qd0, tau = _sampled_case()
+    t = np.arange(len(tau)) * 1e-3
+    with pytest.raises(urdfdyn.TrajectoryError, match=r"strictly increasing: t\[3\] = 0.002"):
+        simulate_sampled(model, q0, qd0, np.r_[t[:3], t[2:-1]], tau)
+    with pytest.raises(urdfdyn.TrajectoryError, match="like t"):
+        simulate_sampled(model, q0, qd0, t[:-1], tau)
+    with pytest.raises(ValueError, match="substeps"):
+        simulate_sampled(model, q0, qd0, t, tau, substeps=0)
+    with pytest.raises(ValueError, match="method"):
+        simulate_sampled(model, q0, qd0, t, tau, method="euler")
+    with pytest.raises(urdfdyn.TrajectoryError, match=r"diverged in the step from t = 0\.0 to"):
+        simulate_sampled(model, q0, qd0, t * 1e3, np.full_like(tau, 1e200))
