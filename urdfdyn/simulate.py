@@ -180,7 +180,7 @@ def simulate_sampled(
             f"t[{k}] = {float(t[k])!r}"
         )
     N = len(t)
-    table = np.ascontiguousarray(table)
+    table = np.array(table, dtype=float)  # a copy: the result does not alias the input
     q = np.empty((N, model.nq))
     qd = np.empty((N, model.nq))
     qdd = np.empty((N, model.nq))
