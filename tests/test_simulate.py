@@ -219,11 +219,11 @@ def test_sampled_on_a_uniform_grid_is_simulate(method):
     assert np.abs(got.q - ref.q).max() <= 1e-12 * scale, "q: sampled vs simulate"
     assert np.abs(got.qd - ref.qd).max() <= 1e-11 * scale, "qd: sampled vs simulate"
     assert np.array_equal(got.t, t) and np.array_equal(got.tau, tau)
-    tau[0, 0] += 1.0
-    assert got.tau[0, 0] != tau[0, 0], "the result aliases the input torque array"
     back = dynamics.inverse_dynamics(model, got.q, got.qd, got.qdd, gravity=CEILING)
     err = np.abs(back - tau).max() / np.abs(tau).max()
     assert err <= 1e-9, f"ID(q, qd, qdd) vs the torque rows: relative {err:.3g}"
+    tau[0, 0] += 1.0
+    assert got.tau[0, 0] != tau[0, 0], "the result aliases the input torque array"
 
 
 def test_sampled_substeps_and_non_uniform_grid():
