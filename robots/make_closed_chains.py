@@ -39,7 +39,7 @@ def revolute(name: str, parent: str, child: str, xyz: tuple[float, float, float]
     return f"""  <joint name="{name}" type="continuous">
     <parent link="{parent}"/>
     <child link="{child}"/>
-    <origin xyz="{xyz[0]:.6g} {xyz[1]:.6g} {xyz[2]:.6g}" rpy="0 0 0"/>
+    <origin xyz="{xyz[0]:.12g} {xyz[1]:.12g} {xyz[2]:.12g}" rpy="0 0 0"/>
     <axis xyz="{AXIS}"/>
   </joint>
 """

@@ -58,7 +58,7 @@
   <joint name="theta3" type="continuous">
     <parent link="base"/>
     <child link="link3"/>
-    <origin xyz="0.259808 0 0.15" rpy="0 0 0"/>
+    <origin xyz="0.259807621135 0 0.15" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
   </joint>
   <link name="link4">
@@ -90,7 +90,7 @@
   <joint name="theta5" type="continuous">
     <parent link="base"/>
     <child link="link5"/>
-    <origin xyz="-0.259808 0 0.15" rpy="0 0 0"/>
+    <origin xyz="-0.259807621135 0 0.15" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
   </joint>
   <link name="link6">

@@ -348,6 +348,73 @@ def _newton(
     )
 
 
+def _tangent(J: Array, ind: NDArray[np.int64], dep: NDArray[np.int64], rcond: float) -> Array:
+    """−A_d⁺ A_i (..., d, k): dependent displacement per independent one, to first order."""
+    return _pinv_solve(J[..., :, dep], -J[..., :, ind], rcond)[0]
+
+
+def _continuation(
+    chain: ClosedChain,
+    qi: Array,
+    start: Array,
+    tol: float,
+    max_iter: int,
+    rcond: float,
+    max_batch: int,
+) -> Array:
+    """Solve the samples in order, each from the previous solution moved along the tangent.
+
+    Sample 0 starts from ``start``. The others are solved in batches: every sample of a batch
+    starts from the last accepted solution q_p, predicted to first order, q_d ≈ q_p,d −
+    A_d⁺ A_i (q_i − q_p,i). A batch is accepted up to the first sample whose solution is not
+    what the sequential method would have found from its predecessor — its correction from
+    the predecessor's tangent prediction exceeding a quarter of the predicted step (the
+    prediction then is outside its linear range, where another assembly branch could be
+    reached) — and the batch length doubles after a full success and shrinks otherwise. A
+    batch of one sample is the plain sequential method.
+    """
+    ind, dep = chain.independent_index, chain.dependent_index
+    n = qi.shape[0]
+    q = np.empty((n, start.size))
+    sol, J = _newton(chain, start[None], 0, tol, max_iter, rcond)
+    q[0], J_last = sol[0], J[0]
+    s, batch = 1, min(4, max_batch)
+    while s < n:
+        e = min(n, s + batch)
+        prev = q[s - 1]
+        # Every sample of the batch predicted from the last accepted solution
+        guess = np.tile(prev, (e - s, 1))
+        guess[:, ind] = qi[s:e]
+        guess[:, dep] += (qi[s:e] - prev[ind]) @ _tangent(J_last, ind, dep, rcond).T
+        try:
+            sol, J = _newton(chain, guess, s, tol, max_iter if e - s == 1 else 8, rcond)
+        except ClosedChainError:
+            if e - s == 1:
+                raise
+            batch = max(1, batch // 4)
+            continue
+        if e - s == 1:
+            accepted = 1
+        else:
+            # Each solution against the tangent prediction from its predecessor's solution
+            q_pred = np.concatenate([prev[None], sol[:-1]])
+            J_pred = np.concatenate([J_last[None], J[:-1]])
+            dqi = qi[s:e] - q_pred[:, ind]
+            step = (_tangent(J_pred, ind, dep, rcond) @ dqi[..., None])[..., 0]
+            miss = sol[:, dep] - q_pred[:, dep] - step
+            ok = np.max(np.abs(miss), -1) <= 0.25 * np.max(np.abs(step), -1) + 1e-10
+            accepted = e - s if np.all(ok) else int(np.argmin(ok))
+        if accepted == 0:
+            batch = max(1, batch // 4)
+            continue
+        full = accepted == e - s
+        q[s : s + accepted] = sol[:accepted]
+        J_last = J[accepted - 1]
+        s += accepted
+        batch = min(2 * batch, max_batch) if full else max(1, batch // 4)
+    return q
+
+
 def solve_positions(
     chain: ClosedChain,
     q_independent: ArrayLike,
@@ -356,6 +423,7 @@ def solve_positions(
     tol: float = 1e-13,
     max_iter: int = 50,
     rcond: float = 1e-10,
+    max_batch: int = 256,
 ) -> Array:
     """The full configuration q (N, nq) (or (nq,)) with h(q) = 0 and the independent
     coordinates q_independent (N, k) (or (k,), in ``chain.independent`` order).
@@ -367,6 +435,9 @@ def solve_positions(
     - ``q_guess`` (nq,) or None (then ``chain.q_guess``): the guess of the first sample; each
       later sample starts from the previous solution, moved to first order along the
       mechanism (Δq_d = −A_d⁺ A_i Δq_i), which keeps the assembly mode along a trajectory.
+      For speed the samples are solved in batches of up to ``max_batch`` that give the same
+      solutions (see :func:`_continuation`); ``max_batch=1`` is the plain sample-by-sample
+      method.
 
     The independent entries of a guess are ignored. Raises :class:`ClosedChainError` naming
     the sample if Newton does not converge in ``max_iter`` iterations or the dependent part of
@@ -375,7 +446,7 @@ def solve_positions(
     model = chain.model
     qi, single = _samples(chain, q_independent, "q_independent", chain.dof)
     n = qi.shape[0]
-    ind, dep = chain.independent_index, chain.dependent_index
+    ind = chain.independent_index
     guess = chain.q_guess if q_guess is None else np.asarray(q_guess, dtype=float)
     if guess.shape == (n, model.nq) and guess.ndim == 2:
         q0 = guess.copy()
@@ -386,22 +457,9 @@ def solve_positions(
         raise ClosedChainError(
             f"q_guess: expected shape ({model.nq},) or ({n}, {model.nq}), got {guess.shape}"
         )
-    q = np.empty((n, model.nq))
-    prev = guess.copy()
-    prev[ind] = qi[0]
-    J_prev: Array | None = None
-    for s in range(n):
-        start = prev.copy()
-        start[ind] = qi[s]
-        if J_prev is not None:
-            # First-order prediction along the mechanism: A_d Δq_d = −A_i Δq_i
-            dqi = qi[s] - prev[ind]
-            dqd, rank, _ = _pinv_solve(J_prev[:, dep], -(J_prev[:, ind] @ dqi)[:, None], rcond)
-            if rank == dep.size:
-                start[dep] += dqd[:, 0]
-        sol, J = _newton(chain, start[None], s, tol, max_iter, rcond)
-        q[s] = prev = sol[0]
-        J_prev = J[0]
+    start = guess.copy()
+    start[ind] = qi[0]
+    q = _continuation(chain, qi, start, tol, max_iter, rcond, max(1, int(max_batch)))
     return q[0] if single else q
 
 
