@@ -1,11 +1,15 @@
-"""``urdfdyn inverse ROBOT.urdf TRAJ.csv [-o OUT.csv] [--gravity GX GY GZ]``."""
+"""``urdfdyn inverse ROBOT.urdf TRAJ.csv [-o OUT.csv] [--gravity GX GY GZ]
+[--constraints FILE.json [--with-motion]]``."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import csv
+import io
 import os
 import sys
+from typing import Any
 
 from ._common import CliError, Progress, finite_vector, load_model, note, use_utf8
 
@@ -22,6 +26,10 @@ def run(args: argparse.Namespace) -> int:
     kwargs = {} if gravity is None else {"gravity": gravity}
 
     model = load_model(args.robot)
+    if args.constraints is not None:
+        return _run_closed_chain(args, model, chunk_rows, kwargs)
+    if args.with_motion:
+        raise CliError("--with-motion: only with --constraints")
     try:
         layout = trajectory.read_columns(args.traj, model)
         if layout.ignored:
@@ -59,3 +67,104 @@ def run(args: argparse.Namespace) -> int:
     if progress is not None:
         progress.close()
     return 0
+
+
+class _IndependentColumns:
+    """The model as the trajectory reader sees it with --constraints: the coordinates are the
+    independent ones; a column of a dependent one is refused with the reason."""
+
+    def __init__(self, model: Any, chain: Any, source: str) -> None:
+        self.joint_names = chain.independent
+        self.joints = model.joints
+        self.urdf_joints = model.urdf_joints
+        names = ", ".join(repr(j) for j in chain.independent)
+        self.rejected_columns = {
+            j: (
+                f"joint {j!r} is a dependent coordinate of the closed chain of {source} "
+                f"(solved from its loop closures); give only the independent ones ({names})"
+            )
+            for j in chain.dependent
+        }
+
+
+def _csv_line(names: list[str]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(names)
+    return buf.getvalue()
+
+
+def _run_closed_chain(
+    args: argparse.Namespace, model: Any, chunk_rows: int, kwargs: dict[str, Any]
+) -> int:
+    """Closed-chain inverse dynamics: the CSV gives the independent coordinates; the output
+    has the actuated joints' forces (and, with --with-motion, the solved motion)."""
+    import numpy as np
+
+    from urdfdyn import closed_chain, trajectory
+    from urdfdyn.errors import UrdfdynError
+
+    try:
+        chain = closed_chain.load_closed_chain(args.constraints, model)
+    except UrdfdynError as e:
+        raise CliError(str(e)) from None
+    try:
+        view = _IndependentColumns(model, chain, args.constraints)
+        layout = trajectory.read_columns(args.traj, view)
+        if layout.ignored:
+            names = ", ".join(repr(c) for c in layout.ignored)
+            note(f"{args.traj}: ignoring column{'s' if len(layout.ignored) > 1 else ''} {names}")
+        if args.output is None:
+            use_utf8(sys.stdout)
+            sink: contextlib.AbstractContextManager = contextlib.nullcontext(sys.stdout)
+        else:
+            sink = trajectory.atomic_output(args.output)
+        progress = None
+        if Progress.wanted():
+            progress = Progress(os.path.getsize(args.traj))
+        columns = (["t"] if layout.t is not None else []) + [f"tau_{j}" for j in chain.actuated]
+        if args.with_motion:
+            for prefix in ("q_", "qd_", "qdd_"):
+                columns += [prefix + j for j in model.joint_names]
+        header = _csv_line(columns)
+        rows = 0
+        q_last = None  # the last solved configuration: the next chunk continues from it
+        with sink as out:
+            for chunk in trajectory.iter_chunks(args.traj, view, chunk_rows, layout=layout):
+                try:
+                    sol = closed_chain.closed_chain_inverse_dynamics(
+                        chain, chunk.q, chunk.qd, chunk.qdd, q_guess=q_last, **kwargs
+                    )
+                except closed_chain.ClosedChainError as e:
+                    raise CliError(_at_line(args.traj, chunk.first_line, e)) from None
+                q_last = sol.q[-1]
+                values = sol.u
+                if args.with_motion:
+                    values = np.concatenate([sol.u, sol.q, sol.qd, sol.qdd], axis=1)
+                out.write(header + trajectory.format_rows(values, chunk.t_text))
+                header = ""
+                rows += chunk.n_rows
+                if progress is not None:
+                    progress.update(rows, chunk.bytes_done)
+            if args.output is None:
+                out.flush()
+    except UrdfdynError as e:
+        raise CliError(str(e)) from None
+    except BrokenPipeError:
+        raise
+    except OSError as e:
+        where = args.output if args.output is not None else "<stdout>"
+        raise CliError(f"{e.filename or where}: {e.strerror or e}") from None
+    if progress is not None:
+        progress.close()
+    return 0
+
+
+def _at_line(path: str, first_line: int, e: Any) -> str:
+    """The message of a ClosedChainError, its sample turned into the CSV line."""
+    msg = str(e)
+    if e.sample is None:
+        return f"{path}: {msg}"
+    prefix = f"sample {e.sample}: "
+    if msg.startswith(prefix):
+        msg = msg[len(prefix):]
+    return f"{path}: line {first_line + e.sample}: {msg}"

@@ -49,6 +49,22 @@ Errors (exit status 2) are one line on stderr naming the file, the line (the
   written (an existing OUT.csv stays untouched)."""
 
 
+CLOSED_CHAIN_CONTRACT = """\
+Closed chains (--constraints FILE.json): ROBOT.urdf is the mechanism cut open
+  into a tree; FILE.json (see README, "Closed chains") lists its loop closures,
+  the actuated joints and the independent (prescribed) ones.
+  * TRAJ.csv has q_J (and optionally qd_J, qdd_J, derived from t otherwise) for
+    the independent joints only; a column of a dependent joint is an error.
+  * The dependent coordinates are solved at every row (Newton's method from
+    FILE.json's initial_guess at the first row, then from the previous row);
+    the output has t (if given) and tau_J of the actuated joints in FILE.json
+    order (minimum-norm forces when redundantly actuated), then with
+    --with-motion q_J, qd_J, qdd_J of every coordinate. The solved values may
+    differ in the last bits with --chunk-rows.
+  * Errors (exit status 2): a malformed FILE.json (one line naming the key), and
+    a row where the mechanism cannot be solved (no convergence, a singular
+    configuration, an actuation singularity), named by its line."""
+
 class _Formatter(argparse.RawDescriptionHelpFormatter):
     """Keeps the epilog's layout; descriptions are wrapped by :func:`_wrap`."""
 
@@ -96,7 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
             "computation per chunk. A progress bar is shown on stderr when it is a terminal."
         ),
         formatter_class=_Formatter,
-        epilog=CSV_CONTRACT,
+        epilog=CSV_CONTRACT + "\n\n" + CLOSED_CHAIN_CONTRACT,
     )
     inv.add_argument("robot", metavar="ROBOT.urdf")
     inv.add_argument("traj", metavar="TRAJ.csv")
@@ -106,6 +122,14 @@ def build_parser() -> argparse.ArgumentParser:
                      default=None, help="gravity in the base frame [m/s^2] (default 0 0 -9.81)")
     inv.add_argument("--chunk-rows", type=int, default=None, metavar="N",
                      help="rows per chunk (default 16384); the output does not depend on it")
+    inv.add_argument("--constraints", metavar="FILE.json", default=None,
+                     help="a closed chain: ROBOT.urdf is its tree, FILE.json its loop "
+                          "closures, actuated and independent joints; TRAJ.csv then gives "
+                          "only the independent coordinates and the output the actuated "
+                          "joints' forces tau_J (see below)")
+    inv.add_argument("--with-motion", action="store_true",
+                     help="with --constraints: append the solved motion, q_J, qd_J, qdd_J of "
+                          "every coordinate")
 
     info = sub.add_parser(
         "info",

@@ -76,7 +76,9 @@ class ModelLike(Protocol):
 
     ``joint_names`` is required; ``joints`` (with ``name``, ``coordinate``, ``mimic``) and
     ``urdf_joints`` (``(name, type, parent_link, child_link)``) are used, when present, to
-    explain why a column naming a fixed or coupled mimic joint is rejected.
+    explain why a column naming a fixed or coupled mimic joint is rejected;
+    ``rejected_columns`` (``{joint name: reason}``), when present, names further joints whose
+    columns are refused with that reason.
     """
 
     joint_names: Sequence[str]
@@ -143,10 +145,15 @@ def _fixed_and_mimic(model: Any) -> tuple[set[str], dict[str, str], set[str]]:
         if jtype == "fixed":
             fixed.add(name)
     mimic: dict[str, str] = {}
+    # A model may name further joints whose columns are refused, with the reason (e.g. the
+    # dependent coordinates of a closed chain).
+    for name, why in (getattr(model, "rejected_columns", None) or {}).items():
+        every.add(name)
+        mimic[name] = why
     for j in getattr(model, "joints", ()) or ():
         every.add(j.name)
         m = getattr(j, "mimic", None)
-        if m is not None and getattr(j, "coordinate", 0) < 0:
+        if m is not None and getattr(j, "coordinate", 0) < 0 and j.name not in mimic:
             mimic[j.name] = (
                 f"joint {j.name!r} is a coupled mimic of {m.joint!r} "
                 f"(multiplier {m.multiplier:g}, offset {m.offset:g}); "
