@@ -266,18 +266,26 @@ class ClosedChain:
 # --- Small batched linear algebra -----------------------------------------------------------
 
 
-def _pinv_solve(A: Array, B: Array, rcond: float) -> tuple[Array, Array, Array]:
+def _pinv_solve(
+    A: Array, B: Array, rcond: float, scale: Array | None = None
+) -> tuple[Array, Array, Array]:
     """Minimum-norm least-squares X (..., n, r) of A X = B, A (..., m, n), B (..., m, r), by
-    an SVD; singular values below rcond · σ_max are treated as zero. Also returns the rank
-    (...,) and σ_min/σ_max (...,) of A (over its min(m, n) singular values)."""
+    an SVD; singular values below rcond · scale are treated as zero, ``scale`` (...,) being
+    σ_max of A unless given (a larger matrix A is part of). Also returns the rank (...,) and
+    σ_min/scale (...,) of A (over its min(m, n) singular values)."""
     U, s, Vt = np.linalg.svd(A, full_matrices=False)
-    smax = s[..., :1]
-    keep = s > rcond * np.where(smax > 0, smax, 1.0)
+    ref = s[..., 0] if scale is None else np.asarray(scale, dtype=float)
+    ref = np.where(ref > 0, ref, 1.0)
+    keep = s > rcond * ref[..., None]
     s_inv = np.where(keep, 1.0 / np.where(keep, s, 1.0), 0.0)
     # X = V Σ⁺ Uᵀ B
     X = np.swapaxes(Vt, -1, -2) @ (s_inv[..., None] * (np.swapaxes(U, -1, -2) @ B))
-    ratio = s[..., -1] / np.where(smax[..., 0] > 0, smax[..., 0], 1.0)
-    return X, np.sum(keep, axis=-1), ratio
+    return X, np.sum(keep, axis=-1), s[..., -1] / ref
+
+
+def _scale(A: Array) -> Array:
+    """The size of each matrix of A (..., m, n): its largest entry (...,)."""
+    return np.max(np.abs(A), axis=(-1, -2))
 
 
 def _samples(chain: ClosedChain, x: ArrayLike, what: str, width: int) -> tuple[Array, bool]:
@@ -306,7 +314,8 @@ def _singular(chain: ClosedChain, sample: int, ratio: float, what: str) -> Close
     dep = ", ".join(repr(j) for j in chain.dependent)
     return ClosedChainError(
         f"sample {sample}: {what}: the Jacobian of the closures with respect to the dependent "
-        f"coordinates ({dep}) is singular (smallest/largest singular value {ratio:.1e}): a "
+        f"coordinates ({dep}) is singular (smallest singular value {ratio:.1e} × its largest "
+        f"entry): a "
         f"singular configuration of the mechanism, or independent coordinates that do not "
         f"determine it",
         sample=sample,
@@ -329,7 +338,7 @@ def _newton(
         if np.all(err <= tol):
             return q, J
         # A_d Δq_d = −h (least squares, minimum norm)
-        step, rank, ratio = _pinv_solve(J[..., :, dep], -h[..., None], rcond)
+        step, rank, ratio = _pinv_solve(J[..., :, dep], -h[..., None], rcond, _scale(J))
         bad = rank < dep.size
         if np.any(bad):
             i = int(np.argmax(bad))
@@ -350,7 +359,7 @@ def _newton(
 
 def _tangent(J: Array, ind: NDArray[np.int64], dep: NDArray[np.int64], rcond: float) -> Array:
     """−A_d⁺ A_i (..., d, k): dependent displacement per independent one, to first order."""
-    return _pinv_solve(J[..., :, dep], -J[..., :, ind], rcond)[0]
+    return _pinv_solve(J[..., :, dep], -J[..., :, ind], rcond, _scale(J))[0]
 
 
 def _continuation(
@@ -468,7 +477,7 @@ def _dependent_solve(
 ) -> Array:
     """x_d (N, d) with A_d x_d = rhs (N, m), least squares; checks rank and consistency."""
     dep = chain.dependent_index
-    x, rank, ratio = _pinv_solve(A[..., :, dep], rhs[..., None], rcond)
+    x, rank, ratio = _pinv_solve(A[..., :, dep], rhs[..., None], rcond, _scale(A))
     bad = rank < dep.size
     if np.any(bad):
         i = int(np.argmax(bad))
@@ -586,11 +595,11 @@ def _reduced_actuation(
     # Z = ∂q/∂q_i: the identity on the independent rows, −A_d⁺ A_i on the dependent ones
     Z = np.zeros((n, nq, k))
     Z[:, ind, :] = np.eye(k)
-    Z[:, dep, :] = _pinv_solve(A[..., :, dep], -A[..., :, ind], rcond)[0]
+    Z[:, dep, :] = _pinv_solve(A[..., :, dep], -A[..., :, ind], rcond, _scale(A))[0]
     W = np.swapaxes(Z[:, chain.actuated_index, :], -1, -2)
     _, s, Vt = np.linalg.svd(W, full_matrices=True)
-    smax = np.where(s[..., :1] > 0, s[..., :1], 1.0)
-    rank = np.sum(s > rcond * smax, axis=-1)
+    # Singular values of W against the size of Z (at least 1: Z holds an identity)
+    rank = np.sum(s > rcond * _scale(Z)[:, None], axis=-1)
     bad = rank < k
     if np.any(bad):
         i = int(np.argmax(bad))
@@ -646,7 +655,7 @@ def actuator_forces(
     Z, W, Vt = _reduced_actuation(chain, A, rcond)
     # Minimum-norm u of W u = Zᵀ b: u = V Σ⁻¹ Uᵀ Zᵀ b over the k nonzero singular values
     rhs = (np.swapaxes(Z, -1, -2) @ b[..., None])[..., 0]
-    u = _pinv_solve(W, rhs[..., None], rcond)[0][..., 0]
+    u = _pinv_solve(W, rhs[..., None], rcond, _scale(Z))[0][..., 0]
     basis = np.swapaxes(Vt[:, k:, :], -1, -2)  # (N, n_a, n_a − k)
     if internal is not None:
         w = np.broadcast_to(np.asarray(internal, dtype=float), (q.shape[0], n_a))
