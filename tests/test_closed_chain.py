@@ -559,3 +559,24 @@ def test_examples_run(name):
     assert proc.returncode == 0, proc.stderr.decode()
     text = proc.stdout.decode()
     assert "closure residual" in text and "max |qdd - prescribed|" in text
+
+
+def test_parallel_minimum_norm_against_the_full_system(parallel, parallel_solution):
+    """The minimum-norm u from the full 6-equation system S_aᵀ u − Aᵀ λ = b in the 7 unknowns
+    (u, λ), solved per sample by an SVD: the general solution is a particular one plus its
+    null space, and the u part's norm is minimized over the null-space coefficients."""
+    _, sol = parallel_solution
+    model = parallel.model
+    b = urdfdyn.inverse_dynamics(model, sol.q, sol.qd, sol.qdd)
+    A = parallel.constraint.A(sol.q)
+    S = np.eye(model.nq)[parallel.actuated_index]  # (3, 6)
+    for i in range(0, len(sol.q), 30):
+        K = np.hstack([S.T, -A[i].T])  # (6, 7)
+        x0 = np.linalg.lstsq(K, b[i], rcond=None)[0]
+        _, sv, Vt = np.linalg.svd(K)
+        null = Vt[np.sum(sv > 1e-10 * sv[0]):].T  # (7, 1)
+        # min over c of |u0 + N_u c|: least squares in c
+        c = np.linalg.lstsq(null[:3], -x0[:3], rcond=None)[0]
+        u_min = x0[:3] + null[:3] @ c
+        assert rel(sol.u[i], u_min) <= 1e-9, f"minimum-norm u at sample {i}"
+        assert rel(K @ np.r_[sol.u[i], sol.lam[i]], b[i]) <= 1e-12, f"(u, lam) at sample {i}"

@@ -397,10 +397,12 @@ def _continuation(
         guess[:, dep] += (qi[s:e] - prev[ind]) @ _tangent(J_last, ind, dep, rcond).T
         try:
             sol, J = _newton(chain, guess, s, tol, max_iter if e - s == 1 else 8, rcond)
-        except ClosedChainError:
+        except ClosedChainError as err:
             if e - s == 1:
                 raise
-            batch = max(1, batch // 4)
+            # Retry up to the sample that failed (it gets a batch of its own in time)
+            failed = s if err.sample is None else err.sample
+            batch = failed - s if failed > s else max(1, batch // 4)
             continue
         if e - s == 1:
             accepted = 1
