@@ -11,6 +11,13 @@ Pinocchio serves as the reference oracle (``urdfdyn.compare``, the ``pin`` extra
 never imports it.
 """
 
+from .closed_chain import (
+    ClosedChain,
+    ClosedChainError,
+    ConstraintFileError,
+    closed_chain_inverse_dynamics,
+    load_closed_chain,
+)
 from .dynamics import (
     GRAVITY,
     forward_dynamics,
@@ -54,6 +61,9 @@ __version__ = "0.1.0"
 
 __all__ = [
     "GRAVITY",
+    "ClosedChain",
+    "ClosedChainError",
+    "ConstraintFileError",
     "Joint",
     "Link",
     "Mimic",
@@ -70,6 +80,7 @@ __all__ = [
     "__version__",
     "body_jacobian",
     "christoffel_symbols",
+    "closed_chain_inverse_dynamics",
     "coriolis_matrix",
     "forward_dynamics",
     "frame_acceleration",
@@ -82,6 +93,7 @@ __all__ = [
     "joint_poses",
     "kinetic_energy",
     "load",
+    "load_closed_chain",
     "load_string",
     "mass_matrix",
     "mass_matrix_derivative",

@@ -64,7 +64,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .constraints import Constraint, LoopClosure, Stack
 from .dynamics import GRAVITY, inverse_dynamics
-from .errors import UrdfdynError
+from .errors import ClosedChainError, ConstraintFileError
 from .kinematics import frame_poses, jacobians
 from .model import Model
 from .spatial import adjoint, hat, inverse, rpy_to_matrix
@@ -90,22 +90,6 @@ __all__ = [
     "solve_positions",
     "solve_velocities",
 ]
-
-
-class ClosedChainError(UrdfdynError):
-    """The closed chain cannot be solved at a sample: Newton's method does not converge, the
-    dependent coordinates' Jacobian is singular, the actuators cannot produce the motion, or
-    the mechanism description is inconsistent. ``sample`` is the 0-based sample index (None
-    when the problem is not tied to a sample)."""
-
-    def __init__(self, message: str, sample: int | None = None):
-        super().__init__(message)
-        self.sample = sample
-
-
-class ConstraintFileError(UrdfdynError):
-    """A closed-chain constraint file is malformed; the one-line message names the file and
-    the key."""
 
 
 _AXES = {"x": 0, "y": 1, "z": 2}

@@ -47,6 +47,22 @@ class SingularMassMatrixError(UrdfdynError):
     undefined; the message names the joints."""
 
 
+class ConstraintFileError(UrdfdynError):
+    """A closed-chain constraint file (JSON, :mod:`urdfdyn.closed_chain`) is malformed: the
+    one-line message names the file and the key."""
+
+
+class ClosedChainError(UrdfdynError):
+    """A closed chain cannot be solved at a sample: Newton's method does not converge, the
+    dependent coordinates' Jacobian is singular, the actuators cannot produce the motion, or
+    the mechanism description is inconsistent. ``sample`` is the 0-based sample index (None
+    when the problem is not tied to a sample)."""
+
+    def __init__(self, message: str, sample: int | None = None):
+        super().__init__(message)
+        self.sample = sample
+
+
 class UrdfWarning(UserWarning):
     """Loading succeeded but something is physically doubtful (e.g. an inertia tensor that
     violates the triangle inequality). Also recorded in ``Model.warnings``."""
