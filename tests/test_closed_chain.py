@@ -217,6 +217,16 @@ def test_parallel_minimum_norm_and_internal_forces(parallel, parallel_solution):
     assert rel(lhs, f.tau) <= 1e-12, "equation of motion with the multipliers"
 
 
+def test_one_sample_in_one_sample_out(parallel, parallel_solution):
+    _, sol = parallel_solution
+    one = closed_chain_inverse_dynamics(parallel, sol.q[7, :2], sol.qd[7, :2], sol.qdd[7, :2],
+                                        q_guess=sol.q[7])
+    assert one.q.shape == (6,) and one.u.shape == (3,) and one.lam.shape == (4,)
+    assert np.max(np.abs(one.q - sol.q[7])) <= 1e-12 and rel(one.u, sol.u[7]) <= 1e-12
+    with pytest.raises(ClosedChainError, match="qd_independent: 2 samples for configurations"):
+        solve_velocities(parallel, sol.q[:3], np.zeros((2, 2)))
+
+
 def test_exactly_actuated_has_no_internal_forces(four_bar, four_bar_solution):
     _, sol = four_bar_solution
     f = actuator_forces(four_bar, sol.q, sol.qd, sol.qdd, internal=[5.0])

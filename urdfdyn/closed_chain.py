@@ -287,6 +287,13 @@ def _samples(chain: ClosedChain, x: ArrayLike, what: str, width: int) -> tuple[A
     return a, single
 
 
+def _same_samples(q: Array, x: Array, what: str) -> None:
+    if q.ndim != 2 or q.shape[0] != x.shape[0]:
+        raise ClosedChainError(
+            f"{what}: {x.shape[0]} samples for configurations of shape {q.shape}"
+        )
+
+
 def closure_residual(chain: ClosedChain, q: ArrayLike) -> tuple[Array, Array]:
     """(h (..., m), ∂h/∂q (..., m, nq)): every closure's residual and Jacobian, stacked."""
     q = np.asarray(q, dtype=float)
@@ -494,6 +501,7 @@ def solve_velocities(
     A_d q̇_d = −A_i q̇_i at the solved configurations q (N, nq)."""
     q = np.atleast_2d(np.asarray(q, dtype=float))
     qdi, single = _samples(chain, qd_independent, "qd_independent", chain.dof)
+    _same_samples(q, qdi, "qd_independent")
     ind = chain.independent_index
     _, A = closure_residual(chain, q)
     qd = np.zeros(np.broadcast_shapes(q.shape, (qdi.shape[0], q.shape[-1])))
@@ -516,6 +524,8 @@ def solve_accelerations(
     q = np.atleast_2d(np.asarray(q, dtype=float))
     qd = np.atleast_2d(np.asarray(qd, dtype=float))
     qddi, single = _samples(chain, qdd_independent, "qdd_independent", chain.dof)
+    _same_samples(q, qddi, "qdd_independent")
+    _same_samples(qd, qddi, "qdd_independent")
     ind = chain.independent_index
     A, drift = chain.constraint.A_and_drift(q, qd)
     qdd = np.zeros(np.broadcast_shapes(q.shape, (qddi.shape[0], q.shape[-1])))
@@ -656,10 +666,11 @@ def actuator_forces(
 
 @dataclass(frozen=True)
 class ClosedChainSolution:
-    """The result of :func:`closed_chain_inverse_dynamics` at N samples: the solved motion
-    q, qd, qdd (N, nq) in model order, the actuator forces u (N, n_a) in ``chain.actuated``
-    order, the joint forces tau (N, nq) (zero at unactuated joints) and the closure
-    multipliers lam (N, m) (see :class:`ActuatorForces`)."""
+    """The result of :func:`closed_chain_inverse_dynamics` at N samples (without the N axis
+    for a single sample given as (k,)): the solved motion q, qd, qdd (N, nq) in model order,
+    the actuator forces u (N, n_a) in ``chain.actuated`` order, the joint forces tau (N, nq)
+    (zero at unactuated joints) and the closure multipliers lam (N, m) (see
+    :class:`ActuatorForces`)."""
 
     q: Array
     qd: Array
@@ -693,6 +704,8 @@ def closed_chain_inverse_dynamics(
         q_guess,
     )
     f = actuator_forces(chain, q, qd, qdd, internal, gravity=gravity)
+    if np.ndim(q_independent) == 1:  # one sample in, one sample out
+        return ClosedChainSolution(q[0], qd[0], qdd[0], f.u[0], f.tau[0], f.lam[0])
     return ClosedChainSolution(q, qd, qdd, f.u, f.tau, f.lam)
 
 
