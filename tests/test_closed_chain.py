@@ -590,3 +590,52 @@ def test_parallel_minimum_norm_against_the_full_system(parallel, parallel_soluti
         u_min = x0[:3] + null[:3] @ c
         assert rel(sol.u[i], u_min) <= 1e-9, f"minimum-norm u at sample {i}"
         assert rel(K @ np.r_[sol.u[i], sol.lam[i]], b[i]) <= 1e-12, f"(u, lam) at sample {i}"
+
+
+def _pin_probe(pm, frame, point, pin):
+    """A Pinocchio frame at ``point`` of link frame ``frame`` (same axes)."""
+    name = f"{frame}_probe"
+    if not pm.existFrame(name):
+        fid = pm.getFrameId(frame, pin.FrameType.BODY)  # a link (a joint may share its name)
+        f = pm.frames[fid]
+        placement = f.placement * pin.SE3(np.eye(3), np.asarray(point, dtype=float))
+        pm.addFrame(pin.Frame(name, f.parentJoint, fid, placement, pin.FrameType.OP_FRAME))
+    return pm.getFrameId(name)
+
+
+@pytest.mark.parametrize("name, urdf", [("four_bar", "four_bar.urdf"),
+                                         ("parallel", "parallel_3x2.urdf")])
+def test_torques_give_back_the_motion_in_pinocchio(name, urdf, request):
+    """The oracle: Pinocchio's forwardDynamics with the closure rows built from its own frame
+    Jacobians and classical accelerations (x_b − x_a in world axes, the file's axes kept)
+    and our torques S_aᵀ u gives back the prescribed q̈; its multipliers are −λ."""
+    pin = pytest.importorskip("pinocchio")
+    from urdfdyn.compare import PinocchioOracle
+
+    chain = request.getfixturevalue(name)
+    _, sol = request.getfixturevalue(f"{name}_solution")
+    oracle = PinocchioOracle(chain.model, ROBOTS / urdf)
+    pm = oracle.pin_model
+    probes = [(_pin_probe(pm, c.closure.frame_a, c.closure.point_a, pin),
+               _pin_probe(pm, c.closure.frame_b, c.closure.point_b, pin), list(c.rows))
+              for c in chain.closures]
+    pd = pm.createData()
+    worst = {"qdd": 0.0, "lam": 0.0}
+    for i in range(0, len(sol.q), 25):
+        Q, V = oracle.q(sol.q[i]), oracle.v(sol.qd[i])
+        pin.forwardKinematics(pm, pd, Q, V, np.zeros(pm.nv))
+        pin.updateFramePlacements(pm, pd)
+        pin.computeJointJacobians(pm, pd, Q)
+        J, gamma = [], []
+        for fa, fb, rows in probes:
+            lwa = pin.LOCAL_WORLD_ALIGNED
+            Jab = (pin.getFrameJacobian(pm, pd, fb, lwa) - pin.getFrameJacobian(pm, pd, fa, lwa))
+            acc = (pin.getFrameClassicalAcceleration(pm, pd, fb, lwa).linear
+                   - pin.getFrameClassicalAcceleration(pm, pd, fa, lwa).linear)
+            J.append(Jab[:3][rows])
+            gamma.append(acc[rows])
+        a = pin.forwardDynamics(pm, pd, Q, V, oracle.v(sol.tau[i]), np.vstack(J),
+                                np.concatenate(gamma))
+        worst["qdd"] = max(worst["qdd"], rel(oracle.vector(a), sol.qdd[i]))
+        worst["lam"] = max(worst["lam"], rel(-pd.lambda_c, sol.lam[i]))
+    assert max(worst.values()) <= 1e-9, f"{name}: Pinocchio with our torques: {worst}"
