@@ -62,10 +62,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .constraints import Constraint, LoopClosure, Stack
+from .constraints import Constraint, LoopClosure, Stack, _pose_error
 from .dynamics import GRAVITY, inverse_dynamics
 from .errors import ClosedChainError, ConstraintFileError
-from .kinematics import frame_poses, jacobians
+from .kinematics import ancestry, joint_poses, spatial_joint_twists
 from .model import Model
 from .spatial import adjoint, hat, inverse, rpy_to_matrix
 
@@ -137,9 +137,13 @@ class ClosureRows(Constraint):
         Ad_{g_b}⁻¹ (J^s_b − J^s_a), exact at h = 0 (an O(h) error away from it keeps Newton's
         quadratic convergence)."""
         c = self.closure
-        model = c.model
-        g = frame_poses(model, q, [c.frame_a, c.frame_b])  # (..., 2, 4, 4)
-        Js = jacobians(model, q, [c.frame_a, c.frame_b])  # spatial (..., 2, 6, nq)
+        g, Js = _poses_and_jacobians(c.model, np.asarray(q, dtype=float), [c.frame_a, c.frame_b])
+        return self._residual(g, Js)
+
+    def _residual(self, g: Array, Js: Array) -> tuple[Array, Array]:
+        """residual_and_jacobian from the poses g_{0a}, g_{0b} (..., 2, 4, 4) and the spatial
+        Jacobians J^s_a, J^s_b (..., 2, 6, nq) of the two frames."""
+        c = self.closure
         if c.dim == 3:
             # x = g p and ẋ = v_s + ω_s × x = (J^s_v − x̂ J^s_ω) q̇ for each frame's point
             p = np.stack([c.point_a, c.point_b])[..., None]  # (2, 3, 1)
@@ -148,11 +152,29 @@ class ClosureRows(Constraint):
             rows = list(self.rows)
             h = x[..., 1, :] - x[..., 0, :]
             return h[..., rows], (J[..., 1, :, :] - J[..., 0, :, :])[..., rows, :]
-        e = c.error(q)
-        assert e is not None
+        assert c.target is not None
+        # The pose error of g_ab = g_{0a}⁻¹ g_{0b} against the target, in b's axes
+        e = _pose_error(inverse(g[..., 0, :, :]) @ g[..., 1, :, :], c.target)
         # The twist of b relative to a, in b's body axes: Ad_{g_0b}⁻¹ (J^s_b − J^s_a)
         J = adjoint(inverse(g[..., 1, :, :])) @ (Js[..., 1, :, :] - Js[..., 0, :, :])
         return e, J
+
+
+def _poses_and_jacobians(model: Model, q: Array, frames: Sequence[str]) -> tuple[Array, Array]:
+    """Poses g_{0f} (..., F, 4, 4) and spatial Jacobians J^s (..., F, 6, nq) of the link
+    frames, from one pass over the joints (as kinematics.frame_poses and .jacobians)."""
+    links = [model.link(f) for f in frames]
+    body = np.array([link.body for link in links], dtype=np.int64)
+    h = np.array([link.pose for link in links]).reshape(len(links), 4, 4)
+    g0 = joint_poses(model, q)
+    # Frames on the fixed base (body −1) sit at their constant pose and move with no joint.
+    g0_base = np.concatenate([g0, np.broadcast_to(np.eye(4), (*g0.shape[:-3], 1, 4, 4))], -3)
+    g = g0_base[..., body, :, :] @ h
+    S = spatial_joint_twists(model, g0)  # (..., n, 6): Sᵢ = Ad_{g_0i} ξᵢ
+    carries = np.concatenate([ancestry(model), np.zeros((model.n_joints, 1), bool)], axis=1)
+    mask = carries[:, body].T  # (F, n): joint i carries frame f
+    J = (np.swapaxes(S, -1, -2)[..., None, :, :] * mask[:, None, :]) @ model.coordinate_matrix
+    return g, J
 
 
 @dataclass(frozen=True)
@@ -297,7 +319,13 @@ def _same_samples(q: Array, x: Array, what: str) -> None:
 def closure_residual(chain: ClosedChain, q: ArrayLike) -> tuple[Array, Array]:
     """(h (..., m), ∂h/∂q (..., m, nq)): every closure's residual and Jacobian, stacked."""
     q = np.asarray(q, dtype=float)
-    parts = [c.residual_and_jacobian(q) for c in chain.closures]
+    # One kinematic pass for the frames of every closure
+    frames = [f for c in chain.closures for f in (c.closure.frame_a, c.closure.frame_b)]
+    g, Js = _poses_and_jacobians(chain.model, q, frames)
+    parts = [
+        c._residual(g[..., 2 * i : 2 * i + 2, :, :], Js[..., 2 * i : 2 * i + 2, :, :])
+        for i, c in enumerate(chain.closures)
+    ]
     return np.concatenate([h for h, _ in parts], -1), np.concatenate([J for _, J in parts], -2)
 
 
