@@ -953,3 +953,8 @@ def load_closed_chain(path: str | os.PathLike[str], model: Model) -> ClosedChain
         ) from None
     return parse_closed_chain(data, model, src)
 
+
+# The file format belongs to the loader's documentation (help(load_closed_chain)).
+load_closed_chain.__doc__ = (load_closed_chain.__doc__ or "") + "\n\n" + "\n".join(
+    "    " + line if line else "" for line in FILE_FORMAT.splitlines()
+)
