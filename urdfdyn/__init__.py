@@ -11,6 +11,13 @@ Pinocchio serves as the reference oracle (``urdfdyn.compare``, the ``pin`` extra
 never imports it.
 """
 
+from .closed_chain import (
+    ClosedChain,
+    ClosedChainError,
+    ConstraintFileError,
+    closed_chain_inverse_dynamics,
+    load_closed_chain,
+)
 from .constraints import (
     ConstrainedTrajectory,
     Constraint,
@@ -74,8 +81,11 @@ __version__ = "0.1.0"
 
 __all__ = [
     "GRAVITY",
+    "ClosedChain",
+    "ClosedChainError",
     "ConstrainedTrajectory",
     "Constraint",
+    "ConstraintFileError",
     "Holonomic",
     "Joint",
     "Link",
@@ -99,6 +109,7 @@ __all__ = [
     "__version__",
     "body_jacobian",
     "christoffel_symbols",
+    "closed_chain_inverse_dynamics",
     "constrained_forward_dynamics",
     "coriolis_matrix",
     "distribution_brackets",
@@ -114,6 +125,7 @@ __all__ = [
     "kinetic_energy",
     "lagrange_dalembert_residual",
     "load",
+    "load_closed_chain",
     "load_string",
     "mass_matrix",
     "mass_matrix_derivative",
