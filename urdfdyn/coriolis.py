@@ -1,0 +1,251 @@
+"""The Christoffel Coriolis matrix in O(n²) per sample, vectorized over the batch (issue 6).
+
+Everything is in the root (spatial) frame. With Sⱼ the spatial twist of joint j, Vₗ the
+spatial twist of body l, Iₗ its spatial inertia and hₗ = Iₗ Vₗ its momentum, the body
+Jacobian columns are the Sⱼ of the joints carrying l, Ṡⱼ = [Vⱼ, Sⱼ] and
+İₗ = −ad_{Vₗ}ᵀ Iₗ − Iₗ ad_{Vₗ}. Then
+
+    C = Σₗ Jₗᵀ (Iₗ J̇ₗ + Bₗ Jₗ),    Bₗ = ½ (İₗ + X(hₗ)),    X(h) s = −ad_sᵀ h,
+
+is the Christoffel matrix: C + Cᵀ = Ṁ (B + Bᵀ = İ, X skew), C q̇ = Σ Jᵀ(I J̇ q̇ − ad_Vᵀ h)
+(the velocity terms of Newton–Euler), and C(q, x) y = C(q, y) x (the difference
+Σₗ Jₗᵀ(Iₗ(J̇ₗ(x) y − J̇ₗ(y) x) − Iₗ [Vₗ(x), Vₗ(y)]) vanishes), which together fix Γ uniquely.
+Every term is linear in the body, so composites summed from the leaves, Icⱼ = Σ_{l ⊒ j} Iₗ and
+Bcⱼ = ½ (İcⱼ + X(hcⱼ)), give for i carrying j (i = j included)
+
+    C_ij = Sᵢᵀ (Icⱼ Ṡⱼ + Bcⱼ Sⱼ) = Sᵢ · Fⱼ,
+    C_ji = Sⱼᵀ (Icⱼ Ṡᵢ + Bcⱼ Sᵢ) = Ṡᵢ · Pⱼ + Sᵢ · Gⱼ,    Pⱼ = Icⱼ Sⱼ, Gⱼ = Bcⱼᵀ Sⱼ,
+
+and zero between branches: O(n) per joint plus a 6-vector dot product per pair.
+
+An inertia in the root frame is stored by its mass m, first moment c = Σ m r and rotational
+inertia J = Σ m (|r|² I − r rᵀ) about the root origin, I = [[m I₃, −ĉ], [ĉ, J]]; with
+V = (v, ω) its motion gives ċ = m v + ω × c (which is also the linear momentum) and
+J̇ = ω̂ J − J ω̂ + 2 (c·v) I₃ − v cᵀ − c vᵀ. For a twist s = (u, w) this makes
+
+    Fⱼ = (m u' + w' × c + w × ċ,  c × u' + J w' + ½ J̇ w + ½ w × τ)
+    Gⱼ = (0,                      ċ × u + ½ J̇ w − ½ w × τ)
+    Pⱼ = (m u + w × c,            c × u + J w)
+
+with (u, w) = Sⱼ, (u', w') = Ṡⱼ, τ the angular part of hcⱼ and (m, c, J, ċ, J̇) composite.
+
+Arrangement as in :mod:`urdfdyn.fast`: joint frames turned so that every axis is z (the joint
+motion is a planar rotation of two columns of the root rotation), arrays stored
+(joints, components, samples) so that every step is a few vector operations over the samples,
+and chunks of ``CHUNK`` samples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from weakref import WeakKeyDictionary
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .model import Model
+from .spatial import adjoint, pose
+
+Array = NDArray[np.float64]
+
+CHUNK = 512
+"""Samples per chunk (the (n, n, CHUNK) pair products stay in cache)."""
+
+
+@dataclass(frozen=True)
+class CoriolisConstants:
+    """Per-joint constants in the aligned joint frames C'ᵢ (Cᵢ turned so that the axis is z):
+    ``R_home`` (n, 3, 3), ``p_home`` (n, 3) the pose of C'ᵢ in C'_λ(i) at θ = 0; ``mass``
+    (n,), ``moment`` (n, 3) first moment and ``inertia`` (n, 3, 3) rotational inertia about
+    the origin of C'ᵢ; ``revolute`` (n,), ``parent`` (n,), ``carries`` (n, n) as
+    :func:`~urdfdyn.kinematics.ancestry`."""
+
+    R_home: Array
+    p_home: Array
+    mass: Array
+    moment: Array
+    inertia: Array
+    revolute: NDArray[np.bool_]
+    parent: NDArray[np.int64]
+    carries: NDArray[np.bool_]
+
+
+_CONSTANTS: WeakKeyDictionary[Model, CoriolisConstants] = WeakKeyDictionary()
+
+
+def _turn_z_to(a: Array) -> Array:
+    """A rotation R with R e_z = a (a unit)."""
+    other = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(other, a)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(a, x), a])
+
+
+def constants(model: Model) -> CoriolisConstants:
+    """The aligned constants of ``model`` (computed once per model, then cached)."""
+    if model in _CONSTANTS:
+        return _CONSTANTS[model]
+    from .kinematics import ancestry
+
+    n = model.n_joints
+    revolute = np.array([j.type != "prismatic" for j in model.joints], dtype=bool)
+    # The joint's axis a: ξ = (0, a) revolute, (a, 0) prismatic (through the frame origin).
+    axes = np.where(revolute[:, None], model.joint_twist[:, 3:], model.joint_twist[:, :3])
+    R = [_turn_z_to(a / np.linalg.norm(a)) for a in axes]
+    R_home, p_home = np.empty((n, 3, 3)), np.empty((n, 3))
+    mass, moment, inertia = np.empty(n), np.empty((n, 3)), np.empty((n, 3, 3))
+    for i in range(n):
+        p = model.joint_parent[i]
+        R_parent = np.eye(3) if p < 0 else R[p]
+        # H = R_λᵀ g_{λ(i),i}(0) Rᵢ: home pose between the aligned frames.
+        H = pose(R_parent.T, np.zeros(3)) @ model.joint_home[i] @ pose(R[i], np.zeros(3))
+        R_home[i], p_home[i] = H[:3, :3], H[:3, 3]
+        # Inertia in C'ᵢ: Adᵀ_R Mᵢ Ad_R = [[m I, −ĉ], [ĉ, J]].
+        Ad_R = adjoint(pose(R[i], np.zeros(3)))
+        M = Ad_R.T @ model.body_inertia[i] @ Ad_R
+        mass[i] = M[0, 0]
+        moment[i] = (M[5, 1], M[3, 2], M[4, 0])
+        inertia[i] = M[3:, 3:]
+    result = CoriolisConstants(
+        R_home, p_home, mass, moment, inertia, revolute, model.joint_parent, ancestry(model)
+    )
+    _CONSTANTS[model] = result
+    return result
+
+
+def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
+    """C (N, nq, nq) for q, qd (N, nq), chunk by chunk; C_q = Sᵀ C_θ S with S the coupling
+    :attr:`~urdfdyn.model.Model.coordinate_matrix`."""
+    N = q.shape[0]
+    cc = constants(model)
+    coupling = model.coordinate_matrix
+    coupled = coupling.shape != (model.n_joints, model.n_joints) or not np.array_equal(
+        coupling, np.eye(model.n_joints)
+    )
+    C = np.empty((N, model.nq, model.nq))
+    for start in range(0, N, CHUNK):
+        rows = slice(start, min(start + CHUNK, N))
+        theta = np.ascontiguousarray(model.joint_positions(q[rows]).T)
+        theta_d = np.ascontiguousarray(model.joint_rates(qd[rows]).T)
+        C_theta = _chunk(cc, theta, theta_d)  # (B, n, n)
+        C[rows] = coupling.T @ C_theta @ coupling if coupled else C_theta
+    return C
+
+
+def _cross(a: Array, b: Array) -> Array:
+    """a × b for (..., 3, B) component rows."""
+    a0, a1, a2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
+    b0, b1, b2 = b[..., 0, :], b[..., 1, :], b[..., 2, :]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-2)
+
+
+def _matvec(J: Array, w: Array) -> Array:
+    """J w for J (..., 3, 3, B) and w (..., 3, B)."""
+    return J[..., 0, :] * w[..., 0:1, :] + J[..., 1, :] * w[..., 1:2, :] + J[..., 2, :] * w[
+        ..., 2:3, :
+    ]
+
+
+def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
+    """C_θ (B, n, n) for theta, theta_d (n, B). Arrays are (joint, component, sample); a
+    rotation is stored by its columns, Rc[i, k] = Rᵢ e_k."""
+    n, B = theta.shape
+    c, s = np.cos(theta), np.sin(theta)
+    Rc = np.empty((n, 3, 3, B))
+    p = np.empty((n, 3, B))
+
+    # Poses g_{0i} = g_{0λ} H exp(e_z θ): columns R_λ R_H, then the joint turns columns 0, 1.
+    for i in range(n):
+        par = cc.parent[i]
+        if par < 0:
+            Rc[i] = cc.R_home[i].T[:, :, None]
+            p[i] = cc.p_home[i][:, None]
+        else:
+            # (R_λ R_H) e_k = Σ_m R_H[m, k] R_λ e_m
+            np.matmul(cc.R_home[i].T, Rc[par].reshape(3, 3 * B), out=Rc[i].reshape(3, 3 * B))
+            p[i] = p[par] + np.tensordot(cc.p_home[i], Rc[par], axes=(0, 0))
+        if cc.revolute[i]:
+            x, y = Rc[i, 0].copy(), Rc[i, 1]
+            Rc[i, 0] = c[i] * x + s[i] * y
+            Rc[i, 1] = c[i] * y - s[i] * x
+        else:
+            p[i] += theta[i] * Rc[i, 2]
+    axis = Rc[:, 2]
+
+    # Joint twists Sᵢ = (u, w): revolute (p × a, a), prismatic (a, 0).
+    rev = cc.revolute[:, None, None]
+    u = np.where(rev, _cross(p, axis), axis)
+    w = np.where(rev, axis, 0.0)
+    S = np.concatenate([u, w], axis=1)  # (n, 6, B)
+
+    # Body twists V_i = V_λ + Sᵢ θ̇ᵢ (V₀ = 0).
+    V = S * theta_d[:, None, :]
+    for i in range(n):
+        par = cc.parent[i]
+        if par >= 0:
+            V[i] += V[par]
+    v, omega = V[:, :3], V[:, 3:]
+
+    # Ṡᵢ = [Vᵢ, Sᵢ] = (ω × u + v × w, ω × w).
+    Sd = np.concatenate([_cross(omega, u) + _cross(v, w), _cross(omega, w)], axis=1)
+
+    # Body inertias in the root frame: c = m p + R c', J = R J' Rᵀ + (p·(c + d)) I − p cᵀ − d pᵀ
+    # with d = R c' (first moment about the joint origin).
+    m = cc.mass[:, None, None]
+    d = np.einsum("ik,ikab->iab", cc.moment, Rc)
+    moment = m * p + d
+    RJ = np.einsum("ikab,ikl->ilab", Rc, cc.inertia)  # RJ[i, l] = R J' e_l (columns)
+    J = np.einsum("ilab,ilcb->iacb", RJ, Rc)
+    pc = np.einsum("iab,iab->ib", p, moment + d)
+    J -= p[:, :, None, :] * moment[:, None, :, :] + d[:, :, None, :] * p[:, None, :, :]
+    for k in range(3):
+        J[:, k, k] += pc
+
+    # Their motion: ċ = m v + ω × c (the linear momentum), J̇ = ω̂J − Jω̂ + 2(c·v)I − v cᵀ − c vᵀ,
+    # and the angular momentum τ = c × v + J ω.
+    moment_d = m * v + _cross(omega, moment)
+    wJ = _cross(omega[:, None], np.swapaxes(J, 1, 2))  # wJ[i, b] = ω × J e_b
+    Jd = np.swapaxes(wJ, 1, 2)
+    Jd = Jd + wJ  # ω̂J − Jω̂ = ω̂J + (ω̂J)ᵀ
+    Jd -= v[:, :, None, :] * moment[:, None, :, :] + moment[:, :, None, :] * v[:, None, :, :]
+    cv2 = 2.0 * np.einsum("iab,iab->ib", moment, v)
+    for k in range(3):
+        Jd[:, k, k] += cv2
+    tau = _cross(moment, v) + _matvec(J, omega)
+
+    # Composites from the leaves inward: (c, J, ċ, J̇, τ) summed over each subtree.
+    Q = np.concatenate(
+        [moment, J.reshape(n, 9, B), moment_d, Jd.reshape(n, 9, B), tau], axis=1
+    )
+    mc = cc.mass.copy()
+    for i in reversed(range(n)):
+        par = cc.parent[i]
+        if par >= 0:
+            Q[par] += Q[i]
+            mc[par] += mc[i]
+    mc = mc[:, None, None]
+    moment, moment_d, tau = Q[:, 0:3], Q[:, 12:15], Q[:, 24:27]
+    J, Jd = Q[:, 3:12].reshape(n, 3, 3, B), Q[:, 15:24].reshape(n, 3, 3, B)
+
+    # Fⱼ = Icⱼ Ṡⱼ + Bcⱼ Sⱼ, Gⱼ = Bcⱼᵀ Sⱼ (angular part; linear part 0), Pⱼ = Icⱼ Sⱼ.
+    ud, wd = Sd[:, :3], Sd[:, 3:]
+    half_Jd_w = 0.5 * _matvec(Jd, w)
+    half_w_tau = 0.5 * _cross(w, tau)
+    F = np.concatenate(
+        [
+            mc * ud + _cross(wd, moment) + _cross(w, moment_d),
+            _cross(moment, ud) + _matvec(J, wd) + half_Jd_w + half_w_tau,
+        ],
+        axis=1,
+    )
+    G = _cross(moment_d, u) + half_Jd_w - half_w_tau
+    P = np.concatenate([mc * u + _cross(w, moment), _cross(moment, u) + _matvec(J, w)], axis=1)
+
+    # Pairs, i carrying j: C_ij = Sᵢ·Fⱼ and C_ji = Ṡᵢ·Pⱼ + wᵢ·Gⱼ; zero between branches.
+    St, Ft = S.transpose(2, 0, 1), F.transpose(2, 1, 0)  # (B, n, 6), (B, 6, n)
+    upper = St @ Ft
+    Zt = np.concatenate([Sd, w], axis=1).transpose(2, 0, 1)  # (B, n, 9)
+    Wt = np.concatenate([P, G], axis=1).transpose(2, 1, 0)  # (B, 9, n)
+    lower = Zt @ Wt
+    strict = cc.carries & ~np.eye(n, dtype=bool)
+    return np.where(cc.carries, upper, 0.0) + np.where(strict, lower, 0.0).swapaxes(1, 2)
