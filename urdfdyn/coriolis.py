@@ -43,6 +43,7 @@ from weakref import WeakKeyDictionary
 import numpy as np
 from numpy.typing import NDArray
 
+from .kinematics import ancestry
 from .model import Model
 from .spatial import adjoint, pose
 
@@ -85,8 +86,6 @@ def constants(model: Model) -> CoriolisConstants:
     """The aligned constants of ``model`` (computed once per model, then cached)."""
     if model in _CONSTANTS:
         return _CONSTANTS[model]
-    from .kinematics import ancestry
-
     n = model.n_joints
     revolute = np.array([j.type != "prismatic" for j in model.joints], dtype=bool)
     # The joint's axis a: ξ = (0, a) revolute, (a, 0) prismatic (through the frame origin).

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .coriolis import coriolis_matrix_chunked
 from .dynamics import GRAVITY, batch_states
 from .kinematics import ancestry, forward_pass, joint_poses, spatial_joint_twists
 from .model import Model
@@ -93,9 +94,14 @@ def christoffel_symbols(model: Model, q: ArrayLike) -> Array:
 
 def coriolis_matrix(model: Model, q: ArrayLike, qd: ArrayLike) -> Array:
     """C(q, qd) (..., nq, nq), C_ij = Σ_k Γ_ijk qd_k: the Christoffel Coriolis matrix, for
-    which Ṁ − 2C is skew-symmetric (Pinocchio's ``computeCoriolisMatrix``)."""
+    which Ṁ − 2C is skew-symmetric (Pinocchio's ``computeCoriolisMatrix``).
+
+    Computed in O(n²) per sample from composite inertias (:mod:`urdfdyn.coriolis`); equal to
+    Γ·qd from :func:`christoffel_symbols` to rounding."""
     q, qd = batch_states(model, q=q, qd=qd)
-    return np.einsum("...ijk,...k->...ij", christoffel_symbols(model, q), qd)
+    batch = q.shape[:-1]
+    C = coriolis_matrix_chunked(model, q.reshape(-1, model.nq), qd.reshape(-1, model.nq))
+    return C.reshape(*batch, model.nq, model.nq)
 
 
 def kinetic_energy(model: Model, q: ArrayLike, qd: ArrayLike) -> Array:
