@@ -58,8 +58,8 @@ class CoriolisConstants:
     """Per-joint constants in the aligned joint frames C'ᵢ (Cᵢ turned so that the axis is z):
     ``R_home`` (n, 3, 3), ``p_home`` (n, 3) the pose of C'ᵢ in C'_λ(i) at θ = 0; ``mass``
     (n,), ``moment`` (n, 3) first moment and ``inertia`` (n, 3, 3) rotational inertia about
-    the origin of C'ᵢ; ``revolute`` (n,), ``parent`` (n,), ``carries`` (n, n) as
-    :func:`~urdfdyn.kinematics.ancestry`."""
+    the origin of C'ᵢ; ``revolute`` (n,), ``parent`` (n,); ``upper_mask`` (n, n, 1) is 1 where
+    i carries j (:func:`~urdfdyn.kinematics.ancestry`), ``lower_mask`` its strict transpose."""
 
     R_home: Array
     p_home: Array
@@ -68,7 +68,8 @@ class CoriolisConstants:
     inertia: Array
     revolute: NDArray[np.bool_]
     parent: NDArray[np.int64]
-    carries: NDArray[np.bool_]
+    upper_mask: Array
+    lower_mask: Array
 
 
 _CONSTANTS: WeakKeyDictionary[Model, CoriolisConstants] = WeakKeyDictionary()
@@ -105,8 +106,18 @@ def constants(model: Model) -> CoriolisConstants:
         mass[i] = M[0, 0]
         moment[i] = (M[5, 1], M[3, 2], M[4, 0])
         inertia[i] = M[3:, 3:]
+    carries = ancestry(model)
+    strict_below = (carries & ~np.eye(n, dtype=bool)).T
     result = CoriolisConstants(
-        R_home, p_home, mass, moment, inertia, revolute, model.joint_parent, ancestry(model)
+        R_home,
+        p_home,
+        mass,
+        moment,
+        inertia,
+        revolute,
+        model.joint_parent,
+        carries[:, :, None].astype(float),
+        strict_below[:, :, None].astype(float),
     )
     _CONSTANTS[model] = result
     return result
@@ -115,7 +126,7 @@ def constants(model: Model) -> CoriolisConstants:
 def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
     """C (N, nq, nq) for q, qd (N, nq), chunk by chunk; C_q = Sᵀ C_θ S with S the coupling
     :attr:`~urdfdyn.model.Model.coordinate_matrix`."""
-    N = q.shape[0]
+    N, n = q.shape[0], model.n_joints
     cc = constants(model)
     coupling = model.coordinate_matrix
     coupled = coupling.shape != (model.n_joints, model.n_joints) or not np.array_equal(
@@ -126,8 +137,12 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
         rows = slice(start, min(start + CHUNK, N))
         theta = np.ascontiguousarray(model.joint_positions(q[rows]).T)
         theta_d = np.ascontiguousarray(model.joint_rates(qd[rows]).T)
-        C_theta = _chunk(cc, theta, theta_d)  # (B, n, n)
-        C[rows] = coupling.T @ C_theta @ coupling if coupled else C_theta
+        C_theta = _chunk(cc, theta, theta_d)  # (n, n, B)
+        if coupled:
+            # Σᵢⱼ S_ia C_ij S_jb: over i as one product, then over j as nq products.
+            left = (coupling.T @ C_theta.reshape(n, -1)).reshape(model.nq, n, -1)
+            C_theta = np.matmul(coupling.T, left)
+        C[rows] = C_theta.transpose(2, 0, 1)
     return C
 
 
@@ -146,7 +161,7 @@ def _matvec(J: Array, w: Array) -> Array:
 
 
 def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
-    """C_θ (B, n, n) for theta, theta_d (n, B). Arrays are (joint, component, sample); a
+    """C_θ (n, n, B) for theta, theta_d (n, B). Arrays are (joint, component, sample); a
     rotation is stored by its columns, Rc[i, k] = Rᵢ e_k."""
     n, B = theta.shape
     c, s = np.cos(theta), np.sin(theta)
@@ -191,11 +206,14 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
     # Body inertias in the root frame: c = m p + R c', J = R J' Rᵀ + (p·(c + d)) I − p cᵀ − d pᵀ
     # with d = R c' (first moment about the joint origin).
     m = cc.mass[:, None, None]
-    d = np.einsum("ik,ikab->iab", cc.moment, Rc)
+    d = np.matmul(cc.moment[:, None, :], Rc.reshape(n, 3, 3 * B)).reshape(n, 3, B)
     moment = m * p + d
-    RJ = np.einsum("ikab,ikl->ilab", Rc, cc.inertia)  # RJ[i, l] = R J' e_l (columns)
-    J = np.einsum("ilab,ilcb->iacb", RJ, Rc)
-    pc = np.einsum("iab,iab->ib", p, moment + d)
+    # RJ[i, l] = R J' e_l = Σ_k J'_kl R e_k (columns), then J[:, :, k] = Σ_l RJ[:, l] R[k, l].
+    RJ = np.matmul(cc.inertia, Rc.reshape(n, 3, 3 * B)).reshape(n, 3, 3, B)
+    J = np.empty((n, 3, 3, B))
+    for k in range(3):
+        J[:, :, k] = (RJ * Rc[:, :, k : k + 1]).sum(axis=1)
+    pc = (p * (moment + d)).sum(axis=1)
     J -= p[:, :, None, :] * moment[:, None, :, :] + d[:, :, None, :] * p[:, None, :, :]
     for k in range(3):
         J[:, k, k] += pc
@@ -207,7 +225,7 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
     Jd = np.swapaxes(wJ, 1, 2)
     Jd = Jd + wJ  # ω̂J − Jω̂ = ω̂J + (ω̂J)ᵀ
     Jd -= v[:, :, None, :] * moment[:, None, :, :] + moment[:, :, None, :] * v[:, None, :, :]
-    cv2 = 2.0 * np.einsum("iab,iab->ib", moment, v)
+    cv2 = 2.0 * (moment * v).sum(axis=1)
     for k in range(3):
         Jd[:, k, k] += cv2
     tau = _cross(moment, v) + _matvec(J, omega)
@@ -241,10 +259,6 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
     P = np.concatenate([mc * u + _cross(w, moment), _cross(moment, u) + _matvec(J, w)], axis=1)
 
     # Pairs, i carrying j: C_ij = Sᵢ·Fⱼ and C_ji = Ṡᵢ·Pⱼ + wᵢ·Gⱼ; zero between branches.
-    St, Ft = S.transpose(2, 0, 1), F.transpose(2, 1, 0)  # (B, n, 6), (B, 6, n)
-    upper = St @ Ft
-    Zt = np.concatenate([Sd, w], axis=1).transpose(2, 0, 1)  # (B, n, 9)
-    Wt = np.concatenate([P, G], axis=1).transpose(2, 1, 0)  # (B, 9, n)
-    lower = Zt @ Wt
-    strict = cc.carries & ~np.eye(n, dtype=bool)
-    return np.where(cc.carries, upper, 0.0) + np.where(strict, lower, 0.0).swapaxes(1, 2)
+    upper = np.einsum("ixb,jxb->ijb", S, F)
+    lower = np.einsum("ixb,jxb->ijb", Sd, P) + np.einsum("ixb,jxb->ijb", w, G)
+    return upper * cc.upper_mask + lower.swapaxes(0, 1) * cc.lower_mask
