@@ -155,9 +155,11 @@ def _cross(a: Array, b: Array) -> Array:
 
 def _matvec(J: Array, w: Array) -> Array:
     """J w for J (..., 3, 3, B) and w (..., 3, B)."""
-    return J[..., 0, :] * w[..., 0:1, :] + J[..., 1, :] * w[..., 1:2, :] + J[..., 2, :] * w[
-        ..., 2:3, :
-    ]
+    return (
+        J[..., 0, :] * w[..., 0:1, :]
+        + J[..., 1, :] * w[..., 1:2, :]
+        + J[..., 2, :] * w[..., 2:3, :]
+    )
 
 
 def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
@@ -231,9 +233,7 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
     tau = _cross(moment, v) + _matvec(J, omega)
 
     # Composites from the leaves inward: (c, J, ċ, J̇, τ) summed over each subtree.
-    Q = np.concatenate(
-        [moment, J.reshape(n, 9, B), moment_d, Jd.reshape(n, 9, B), tau], axis=1
-    )
+    Q = np.concatenate([moment, J.reshape(n, 9, B), moment_d, Jd.reshape(n, 9, B), tau], axis=1)
     mc = cc.mass.copy()
     for i in reversed(range(n)):
         par = cc.parent[i]

@@ -99,8 +99,9 @@ def coriolis_matrix(model: Model, q: ArrayLike, qd: ArrayLike) -> Array:
     Computed in O(n²) per sample from composite inertias (:mod:`urdfdyn.coriolis`); equal to
     Γ·qd from :func:`christoffel_symbols` to rounding."""
     q, qd = batch_states(model, q=q, qd=qd)
-    batch = q.shape[:-1]
-    C = coriolis_matrix_chunked(model, q.reshape(-1, model.nq), qd.reshape(-1, model.nq))
+    batch, nq = q.shape[:-1], model.nq
+    N = int(np.prod(batch))
+    C = coriolis_matrix_chunked(model, q.reshape(N, nq), qd.reshape(N, nq))
     return C.reshape(*batch, model.nq, model.nq)
 
 
