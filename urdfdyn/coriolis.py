@@ -57,15 +57,16 @@ CHUNK = 512
 class CoriolisConstants:
     """Per-joint constants in the aligned joint frames C'ᵢ (Cᵢ turned so that the axis is z):
     ``R_home`` (n, 3, 3), ``p_home`` (n, 3) the pose of C'ᵢ in C'_λ(i) at θ = 0; ``mass``
-    (n,), ``moment`` (n, 3) first moment and ``inertia`` (n, 3, 3) rotational inertia about
-    the origin of C'ᵢ; ``revolute`` (n,), ``parent`` (n,); ``upper_mask`` (n, n, 1) is 1 where
+    (n,), ``moment`` (n, 3) first moment m r, ``inertia_com`` (n, 3, 3) rotational inertia
+    about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless body); ``revolute`` (n,), ``parent`` (n,); ``upper_mask`` (n, n, 1) is 1 where
     i carries j (:func:`~urdfdyn.kinematics.ancestry`), ``lower_mask`` its strict transpose."""
 
     R_home: Array
     p_home: Array
     mass: Array
     moment: Array
-    inertia: Array
+    inertia_com: Array
+    inverse_mass: Array
     revolute: NDArray[np.bool_]
     parent: NDArray[np.int64]
     upper_mask: Array
@@ -94,6 +95,7 @@ def constants(model: Model) -> CoriolisConstants:
     R = [_turn_z_to(a / np.linalg.norm(a)) for a in axes]
     R_home, p_home = np.empty((n, 3, 3)), np.empty((n, 3))
     mass, moment, inertia = np.empty(n), np.empty((n, 3)), np.empty((n, 3, 3))
+    inverse_mass = np.empty(n)
     for i in range(n):
         p = model.joint_parent[i]
         R_parent = np.eye(3) if p < 0 else R[p]
@@ -105,7 +107,10 @@ def constants(model: Model) -> CoriolisConstants:
         M = Ad_R.T @ model.body_inertia[i] @ Ad_R
         mass[i] = M[0, 0]
         moment[i] = (M[5, 1], M[3, 2], M[4, 0])
-        inertia[i] = M[3:, 3:]
+        # Rotational inertia about the centre of mass: J − (|c|² I − c cᵀ)/m.
+        inverse_mass[i] = 1.0 / mass[i] if mass[i] > 0 else 0.0
+        c = moment[i]
+        inertia[i] = M[3:, 3:] - inverse_mass[i] * (c @ c * np.eye(3) - np.outer(c, c))
     carries = ancestry(model)
     strict_below = (carries & ~np.eye(n, dtype=bool)).T
     result = CoriolisConstants(
@@ -114,6 +119,7 @@ def constants(model: Model) -> CoriolisConstants:
         mass,
         moment,
         inertia,
+        inverse_mass,
         revolute,
         model.joint_parent,
         carries[:, :, None].astype(float),
@@ -146,20 +152,31 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
     return C
 
 
+# Symmetric 3×3 matrices are stored by the rows xx, yy, zz, xy, xz, yz; ENTRY[a][b] is the row
+# of entry (a, b).
+SYM = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+ENTRY = ((0, 3, 4), (3, 1, 5), (4, 5, 2))
+
+
 def _cross(a: Array, b: Array) -> Array:
-    """a × b for (..., 3, B) component rows."""
-    a0, a1, a2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
-    b0, b1, b2 = b[..., 0, :], b[..., 1, :], b[..., 2, :]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-2)
+    """a × b for (n, 3, B) component rows."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    for k in range(3):
+        k1, k2 = (k + 1) % 3, (k + 2) % 3
+        np.multiply(a[:, k1], b[:, k2], out=out[:, k])
+        out[:, k] -= a[:, k2] * b[:, k1]
+    return out
 
 
-def _matvec(J: Array, w: Array) -> Array:
-    """J w for J (..., 3, 3, B) and w (..., 3, B)."""
-    return (
-        J[..., 0, :] * w[..., 0:1, :]
-        + J[..., 1, :] * w[..., 1:2, :]
-        + J[..., 2, :] * w[..., 2:3, :]
-    )
+def _sym_matvec(J: Array, w: Array) -> Array:
+    """J w for J (n, 6, B) symmetric (rows SYM) and w (n, 3, B)."""
+    out = np.empty(np.broadcast_shapes(w.shape, (J.shape[0], 3, J.shape[-1])))
+    for a in range(3):
+        e = ENTRY[a]
+        np.multiply(J[:, e[0]], w[:, 0], out=out[:, a])
+        out[:, a] += J[:, e[1]] * w[:, 1]
+        out[:, a] += J[:, e[2]] * w[:, 2]
+    return out
 
 
 def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
@@ -189,10 +206,12 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
     axis = Rc[:, 2]
 
     # Joint twists Sᵢ = (u, w): revolute (p × a, a), prismatic (a, 0).
-    rev = cc.revolute[:, None, None]
-    u = np.where(rev, _cross(p, axis), axis)
-    w = np.where(rev, axis, 0.0)
-    S = np.concatenate([u, w], axis=1)  # (n, 6, B)
+    S = np.zeros((n, 6, B))
+    rev, pri = cc.revolute, ~cc.revolute
+    S[rev, :3] = _cross(p[rev], axis[rev])
+    S[rev, 3:] = axis[rev]
+    S[pri, :3] = axis[pri]
+    u, w = S[:, :3], S[:, 3:]
 
     # Body twists V_i = V_λ + Sᵢ θ̇ᵢ (V₀ = 0).
     V = S * theta_d[:, None, :]
@@ -202,38 +221,59 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
             V[i] += V[par]
     v, omega = V[:, :3], V[:, 3:]
 
-    # Ṡᵢ = [Vᵢ, Sᵢ] = (ω × u + v × w, ω × w).
-    Sd = np.concatenate([_cross(omega, u) + _cross(v, w), _cross(omega, w)], axis=1)
+    # Ṡᵢ = [Vᵢ, Sᵢ] = (ω × u + v × w, ω × w); with wᵢ beside it for the pair products.
+    Sd = np.empty((n, 9, B))
+    Sd[:, :3] = _cross(omega, u)
+    Sd[:, :3] += _cross(v, w)
+    Sd[:, 3:6] = _cross(omega, w)
+    Sd[:, 6:] = w
+    ud, wd = Sd[:, :3], Sd[:, 3:6]
 
-    # Body inertias in the root frame: c = m p + R c', J = R J' Rᵀ + (p·(c + d)) I − p cᵀ − d pᵀ
-    # with d = R c' (first moment about the joint origin).
-    m = cc.mass[:, None, None]
-    d = np.matmul(cc.moment[:, None, :], Rc.reshape(n, 3, 3 * B)).reshape(n, 3, B)
-    moment = m * p + d
-    # RJ[i, l] = R J' e_l = Σ_k J'_kl R e_k (columns), then J[:, :, k] = Σ_l RJ[:, l] R[k, l].
-    RJ = np.matmul(cc.inertia, Rc.reshape(n, 3, 3 * B)).reshape(n, 3, 3, B)
-    J = np.empty((n, 3, 3, B))
-    for k in range(3):
-        J[:, :, k] = (RJ * Rc[:, :, k : k + 1]).sum(axis=1)
-    pc = (p * (moment + d)).sum(axis=1)
-    J -= p[:, :, None, :] * moment[:, None, :, :] + d[:, :, None, :] * p[:, None, :, :]
-    for k in range(3):
-        J[:, k, k] += pc
+    # Body inertias in the root frame, stored with their motion in Q (n, 21, B) as
+    # c (0:3), J (3:9), ċ (9:12), J̇ (12:18), τ (18:21).
+    Q = np.empty((n, 21, B))
+    m = cc.mass[:, None]
+    # c = m p + R c' (first moment about the root origin)
+    moment = Q[:, 0:3]
+    np.matmul(cc.moment[:, None, :], Rc.reshape(n, 3, 3 * B), out=moment.reshape(n, 1, 3 * B))
+    moment += m[:, :, None] * p
+    # J = R J'_com Rᵀ + (|c|² I − c cᵀ)/m, with T[:, l] = R J'_com e_l.
+    T = np.matmul(cc.inertia_com, Rc.reshape(n, 3, 3 * B)).reshape(n, 3, 3, B)
+    J = Q[:, 3:9]
+    com = moment * cc.inverse_mass[:, None, None]
+    cc2 = (com * moment).sum(axis=1)
+    for row, (a, b) in enumerate(SYM):
+        np.multiply(T[:, 0, a], Rc[:, 0, b], out=J[:, row])
+        J[:, row] += T[:, 1, a] * Rc[:, 1, b]
+        J[:, row] += T[:, 2, a] * Rc[:, 2, b]
+        J[:, row] -= com[:, a] * moment[:, b]
+        if a == b:
+            J[:, row] += cc2
 
     # Their motion: ċ = m v + ω × c (the linear momentum), J̇ = ω̂J − Jω̂ + 2(c·v)I − v cᵀ − c vᵀ,
     # and the angular momentum τ = c × v + J ω.
-    moment_d = m * v + _cross(omega, moment)
-    wJ = _cross(omega[:, None], np.swapaxes(J, 1, 2))  # wJ[i, b] = ω × J e_b
-    Jd = np.swapaxes(wJ, 1, 2)
-    Jd = Jd + wJ  # ω̂J − Jω̂ = ω̂J + (ω̂J)ᵀ
-    Jd -= v[:, :, None, :] * moment[:, None, :, :] + moment[:, :, None, :] * v[:, None, :, :]
+    moment_d = Q[:, 9:12]
+    moment_d[...] = _cross(omega, moment)
+    moment_d += m[:, :, None] * v
+    wJ = np.empty((n, 3, 3, B))  # wJ[:, a, b] = (ω̂J)_ab = ω_{a+1} J_{a+2,b} − ω_{a+2} J_{a+1,b}
+    for a in range(3):
+        a1, a2 = (a + 1) % 3, (a + 2) % 3
+        for b in range(3):
+            np.multiply(omega[:, a1], J[:, ENTRY[a2][b]], out=wJ[:, a, b])
+            wJ[:, a, b] -= omega[:, a2] * J[:, ENTRY[a1][b]]
+    Jd = Q[:, 12:18]
     cv2 = 2.0 * (moment * v).sum(axis=1)
-    for k in range(3):
-        Jd[:, k, k] += cv2
-    tau = _cross(moment, v) + _matvec(J, omega)
+    for row, (a, b) in enumerate(SYM):
+        np.add(wJ[:, a, b], wJ[:, b, a], out=Jd[:, row])
+        Jd[:, row] -= v[:, a] * moment[:, b]
+        Jd[:, row] -= moment[:, a] * v[:, b]
+        if a == b:
+            Jd[:, row] += cv2
+    tau = Q[:, 18:21]
+    tau[...] = _cross(moment, v)
+    tau += _sym_matvec(J, omega)
 
     # Composites from the leaves inward: (c, J, ċ, J̇, τ) summed over each subtree.
-    Q = np.concatenate([moment, J.reshape(n, 9, B), moment_d, Jd.reshape(n, 9, B), tau], axis=1)
     mc = cc.mass.copy()
     for i in reversed(range(n)):
         par = cc.parent[i]
@@ -241,24 +281,31 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
             Q[par] += Q[i]
             mc[par] += mc[i]
     mc = mc[:, None, None]
-    moment, moment_d, tau = Q[:, 0:3], Q[:, 12:15], Q[:, 24:27]
-    J, Jd = Q[:, 3:12].reshape(n, 3, 3, B), Q[:, 15:24].reshape(n, 3, 3, B)
 
     # Fⱼ = Icⱼ Ṡⱼ + Bcⱼ Sⱼ, Gⱼ = Bcⱼᵀ Sⱼ (angular part; linear part 0), Pⱼ = Icⱼ Sⱼ.
-    ud, wd = Sd[:, :3], Sd[:, 3:]
-    half_Jd_w = 0.5 * _matvec(Jd, w)
+    half_Jd_w = 0.5 * _sym_matvec(Jd, w)
     half_w_tau = 0.5 * _cross(w, tau)
-    F = np.concatenate(
-        [
-            mc * ud + _cross(wd, moment) + _cross(w, moment_d),
-            _cross(moment, ud) + _matvec(J, wd) + half_Jd_w + half_w_tau,
-        ],
-        axis=1,
-    )
-    G = _cross(moment_d, u) + half_Jd_w - half_w_tau
-    P = np.concatenate([mc * u + _cross(w, moment), _cross(moment, u) + _matvec(J, w)], axis=1)
+    F = np.empty((n, 6, B))
+    F[:, :3] = _cross(wd, moment)
+    F[:, :3] += _cross(w, moment_d)
+    F[:, :3] += mc * ud
+    F[:, 3:] = _cross(moment, ud)
+    F[:, 3:] += _sym_matvec(J, wd)
+    F[:, 3:] += half_Jd_w
+    F[:, 3:] += half_w_tau
+    PG = np.empty((n, 9, B))
+    PG[:, :3] = _cross(w, moment)
+    PG[:, :3] += mc * u
+    PG[:, 3:6] = _cross(moment, u)
+    PG[:, 3:6] += _sym_matvec(J, w)
+    PG[:, 6:] = _cross(moment_d, u)
+    PG[:, 6:] += half_Jd_w
+    PG[:, 6:] -= half_w_tau
 
-    # Pairs, i carrying j: C_ij = Sᵢ·Fⱼ and C_ji = Ṡᵢ·Pⱼ + wᵢ·Gⱼ; zero between branches.
+    # Pairs, i carrying j: C_ij = Sᵢ·Fⱼ and C_ji = (Ṡᵢ, wᵢ)·(Pⱼ, Gⱼ); zero between branches.
     upper = np.einsum("ixb,jxb->ijb", S, F)
-    lower = np.einsum("ixb,jxb->ijb", Sd, P) + np.einsum("ixb,jxb->ijb", w, G)
-    return upper * cc.upper_mask + lower.swapaxes(0, 1) * cc.lower_mask
+    upper *= cc.upper_mask
+    lower = np.einsum("ixb,jxb->jib", Sd, PG)
+    lower *= cc.lower_mask
+    upper += lower
+    return upper
