@@ -159,117 +159,123 @@ ENTRY = ((0, 3, 4), (3, 1, 5), (4, 5, 2))
 
 
 def _cross(a: Array, b: Array) -> Array:
-    """a × b for (n, 3, B) component rows."""
+    """a × b for (3, n, B) component rows."""
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))
     for k in range(3):
         k1, k2 = (k + 1) % 3, (k + 2) % 3
-        np.multiply(a[:, k1], b[:, k2], out=out[:, k])
-        out[:, k] -= a[:, k2] * b[:, k1]
+        np.multiply(a[k1], b[k2], out=out[k])
+        out[k] -= a[k2] * b[k1]
     return out
 
 
 def _sym_matvec(J: Array, w: Array) -> Array:
-    """J w for J (n, 6, B) symmetric (rows SYM) and w (n, 3, B)."""
-    out = np.empty(np.broadcast_shapes(w.shape, (J.shape[0], 3, J.shape[-1])))
+    """J w for J (6, n, B) symmetric (rows SYM) and w (3, n, B)."""
+    out = np.empty(w.shape)
     for a in range(3):
         e = ENTRY[a]
-        np.multiply(J[:, e[0]], w[:, 0], out=out[:, a])
-        out[:, a] += J[:, e[1]] * w[:, 1]
-        out[:, a] += J[:, e[2]] * w[:, 2]
+        np.multiply(J[e[0]], w[0], out=out[a])
+        out[a] += J[e[1]] * w[1]
+        out[a] += J[e[2]] * w[2]
     return out
 
 
 def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
-    """C_θ (n, n, B) for theta, theta_d (n, B). Arrays are (joint, component, sample); a
-    rotation is stored by its columns, Rc[i, k] = Rᵢ e_k."""
+    """C_θ (n, n, B) for theta, theta_d (n, B). The pose recursion runs joint by joint on
+    (joint, component, sample) arrays; everything after it on (component, joint, sample)
+    arrays, one contiguous row per component. A rotation is stored by its columns."""
     n, B = theta.shape
     c, s = np.cos(theta), np.sin(theta)
-    Rc = np.empty((n, 3, 3, B))
-    p = np.empty((n, 3, B))
+    Rj = np.empty((n, 3, 3, B))  # Rj[i, k] = Rᵢ e_k
+    pj = np.empty((n, 3, B))
 
     # Poses g_{0i} = g_{0λ} H exp(e_z θ): columns R_λ R_H, then the joint turns columns 0, 1.
     for i in range(n):
         par = cc.parent[i]
         if par < 0:
-            Rc[i] = cc.R_home[i].T[:, :, None]
-            p[i] = cc.p_home[i][:, None]
+            Rj[i] = cc.R_home[i].T[:, :, None]
+            pj[i] = cc.p_home[i][:, None]
         else:
             # (R_λ R_H) e_k = Σ_m R_H[m, k] R_λ e_m
-            np.matmul(cc.R_home[i].T, Rc[par].reshape(3, 3 * B), out=Rc[i].reshape(3, 3 * B))
-            p[i] = p[par] + np.tensordot(cc.p_home[i], Rc[par], axes=(0, 0))
+            np.matmul(cc.R_home[i].T, Rj[par].reshape(3, 3 * B), out=Rj[i].reshape(3, 3 * B))
+            pj[i] = pj[par] + np.tensordot(cc.p_home[i], Rj[par], axes=(0, 0))
         if cc.revolute[i]:
-            x, y = Rc[i, 0].copy(), Rc[i, 1]
-            Rc[i, 0] = c[i] * x + s[i] * y
-            Rc[i, 1] = c[i] * y - s[i] * x
+            x, y = Rj[i, 0].copy(), Rj[i, 1]
+            Rj[i, 0] = c[i] * x + s[i] * y
+            Rj[i, 1] = c[i] * y - s[i] * x
         else:
-            p[i] += theta[i] * Rc[i, 2]
-    axis = Rc[:, 2]
+            pj[i] += theta[i] * Rj[i, 2]
+    # R c' (the first moment about the joint origin) and T[l] = R J'_com e_l, as products
+    # over the joints, then every array component-major.
+    Rflat = Rj.reshape(n, 3, 3 * B)
+    d = np.matmul(cc.moment[:, None, :], Rflat).reshape(n, 3, B).transpose(1, 0, 2)
+    T = np.matmul(cc.inertia_com, Rflat).reshape(n, 3, 3, B).transpose(1, 2, 0, 3).copy()
+    R = Rj.transpose(1, 2, 0, 3).copy()  # R[k, a] = (Rᵢ e_k)_a, (3, 3, n, B)
+    p = pj.transpose(1, 0, 2).copy()
+    axis = R[2]
+    m = cc.mass[:, None]
 
     # Joint twists Sᵢ = (u, w): revolute (p × a, a), prismatic (a, 0).
-    S = np.zeros((n, 6, B))
-    rev, pri = cc.revolute, ~cc.revolute
-    S[rev, :3] = _cross(p[rev], axis[rev])
-    S[rev, 3:] = axis[rev]
-    S[pri, :3] = axis[pri]
-    u, w = S[:, :3], S[:, 3:]
+    rev = cc.revolute[:, None]
+    S = np.empty((6, n, B))
+    S[:3] = np.where(rev, _cross(p, axis), axis)
+    S[3:] = np.where(rev, axis, 0.0)
+    u, w = S[:3], S[3:]
 
     # Body twists V_i = V_λ + Sᵢ θ̇ᵢ (V₀ = 0).
-    V = S * theta_d[:, None, :]
+    V = S * theta_d
     for i in range(n):
         par = cc.parent[i]
         if par >= 0:
-            V[i] += V[par]
-    v, omega = V[:, :3], V[:, 3:]
+            V[:, i] += V[:, par]
+    v, omega = V[:3], V[3:]
 
     # Ṡᵢ = [Vᵢ, Sᵢ] = (ω × u + v × w, ω × w); with wᵢ beside it for the pair products.
-    Sd = np.empty((n, 9, B))
-    Sd[:, :3] = _cross(omega, u)
-    Sd[:, :3] += _cross(v, w)
-    Sd[:, 3:6] = _cross(omega, w)
-    Sd[:, 6:] = w
-    ud, wd = Sd[:, :3], Sd[:, 3:6]
+    Sd = np.empty((9, n, B))
+    Sd[:3] = _cross(omega, u)
+    Sd[:3] += _cross(v, w)
+    Sd[3:6] = _cross(omega, w)
+    Sd[6:] = w
+    ud, wd = Sd[:3], Sd[3:6]
 
-    # Body inertias in the root frame, stored with their motion in Q (n, 21, B) as
+    # Body inertias in the root frame, stored with their motion in Q (21, n, B) as
     # c (0:3), J (3:9), ċ (9:12), J̇ (12:18), τ (18:21).
-    Q = np.empty((n, 21, B))
-    m = cc.mass[:, None]
+    Q = np.empty((21, n, B))
     # c = m p + R c' (first moment about the root origin)
-    moment = Q[:, 0:3]
-    np.matmul(cc.moment[:, None, :], Rc.reshape(n, 3, 3 * B), out=moment.reshape(n, 1, 3 * B))
-    moment += m[:, :, None] * p
-    # J = R J'_com Rᵀ + (|c|² I − c cᵀ)/m, with T[:, l] = R J'_com e_l.
-    T = np.matmul(cc.inertia_com, Rc.reshape(n, 3, 3 * B)).reshape(n, 3, 3, B)
-    J = Q[:, 3:9]
-    com = moment * cc.inverse_mass[:, None, None]
-    cc2 = (com * moment).sum(axis=1)
+    moment = Q[0:3]
+    np.multiply(m, p, out=moment)
+    moment += d
+    # J = R J'_com Rᵀ + (|c|² I − c cᵀ)/m.
+    J = Q[3:9]
+    com = moment * cc.inverse_mass[:, None]
+    cc2 = com[0] * moment[0] + com[1] * moment[1] + com[2] * moment[2]
     for row, (a, b) in enumerate(SYM):
-        np.multiply(T[:, 0, a], Rc[:, 0, b], out=J[:, row])
-        J[:, row] += T[:, 1, a] * Rc[:, 1, b]
-        J[:, row] += T[:, 2, a] * Rc[:, 2, b]
-        J[:, row] -= com[:, a] * moment[:, b]
+        np.multiply(T[0, a], R[0, b], out=J[row])
+        J[row] += T[1, a] * R[1, b]
+        J[row] += T[2, a] * R[2, b]
+        J[row] -= com[a] * moment[b]
         if a == b:
-            J[:, row] += cc2
+            J[row] += cc2
 
     # Their motion: ċ = m v + ω × c (the linear momentum), J̇ = ω̂J − Jω̂ + 2(c·v)I − v cᵀ − c vᵀ,
     # and the angular momentum τ = c × v + J ω.
-    moment_d = Q[:, 9:12]
+    moment_d = Q[9:12]
     moment_d[...] = _cross(omega, moment)
-    moment_d += m[:, :, None] * v
-    wJ = np.empty((n, 3, 3, B))  # wJ[:, a, b] = (ω̂J)_ab = ω_{a+1} J_{a+2,b} − ω_{a+2} J_{a+1,b}
+    moment_d += m * v
+    wJ = np.empty((3, 3, n, B))  # wJ[a, b] = (ω̂J)_ab = ω_{a+1} J_{a+2,b} − ω_{a+2} J_{a+1,b}
     for a in range(3):
         a1, a2 = (a + 1) % 3, (a + 2) % 3
         for b in range(3):
-            np.multiply(omega[:, a1], J[:, ENTRY[a2][b]], out=wJ[:, a, b])
-            wJ[:, a, b] -= omega[:, a2] * J[:, ENTRY[a1][b]]
-    Jd = Q[:, 12:18]
-    cv2 = 2.0 * (moment * v).sum(axis=1)
+            np.multiply(omega[a1], J[ENTRY[a2][b]], out=wJ[a, b])
+            wJ[a, b] -= omega[a2] * J[ENTRY[a1][b]]
+    Jd = Q[12:18]
+    cv2 = 2.0 * (moment[0] * v[0] + moment[1] * v[1] + moment[2] * v[2])
     for row, (a, b) in enumerate(SYM):
-        np.add(wJ[:, a, b], wJ[:, b, a], out=Jd[:, row])
-        Jd[:, row] -= v[:, a] * moment[:, b]
-        Jd[:, row] -= moment[:, a] * v[:, b]
+        np.add(wJ[a, b], wJ[b, a], out=Jd[row])
+        Jd[row] -= v[a] * moment[b]
+        Jd[row] -= moment[a] * v[b]
         if a == b:
-            Jd[:, row] += cv2
-    tau = Q[:, 18:21]
+            Jd[row] += cv2
+    tau = Q[18:21]
     tau[...] = _cross(moment, v)
     tau += _sym_matvec(J, omega)
 
@@ -278,34 +284,36 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
     for i in reversed(range(n)):
         par = cc.parent[i]
         if par >= 0:
-            Q[par] += Q[i]
+            Q[:, par] += Q[:, i]
             mc[par] += mc[i]
-    mc = mc[:, None, None]
+    mc = mc[:, None]
 
     # Fⱼ = Icⱼ Ṡⱼ + Bcⱼ Sⱼ, Gⱼ = Bcⱼᵀ Sⱼ (angular part; linear part 0), Pⱼ = Icⱼ Sⱼ.
-    half_Jd_w = 0.5 * _sym_matvec(Jd, w)
-    half_w_tau = 0.5 * _cross(w, tau)
-    F = np.empty((n, 6, B))
-    F[:, :3] = _cross(wd, moment)
-    F[:, :3] += _cross(w, moment_d)
-    F[:, :3] += mc * ud
-    F[:, 3:] = _cross(moment, ud)
-    F[:, 3:] += _sym_matvec(J, wd)
-    F[:, 3:] += half_Jd_w
-    F[:, 3:] += half_w_tau
-    PG = np.empty((n, 9, B))
-    PG[:, :3] = _cross(w, moment)
-    PG[:, :3] += mc * u
-    PG[:, 3:6] = _cross(moment, u)
-    PG[:, 3:6] += _sym_matvec(J, w)
-    PG[:, 6:] = _cross(moment_d, u)
-    PG[:, 6:] += half_Jd_w
-    PG[:, 6:] -= half_w_tau
+    half_Jd_w = _sym_matvec(Jd, w)
+    half_Jd_w *= 0.5
+    half_w_tau = _cross(w, tau)
+    half_w_tau *= 0.5
+    F = np.empty((6, n, B))
+    F[:3] = _cross(wd, moment)
+    F[:3] += _cross(w, moment_d)
+    F[:3] += mc * ud
+    F[3:] = _cross(moment, ud)
+    F[3:] += _sym_matvec(J, wd)
+    F[3:] += half_Jd_w
+    F[3:] += half_w_tau
+    PG = np.empty((9, n, B))
+    PG[:3] = _cross(w, moment)
+    PG[:3] += mc * u
+    PG[3:6] = _cross(moment, u)
+    PG[3:6] += _sym_matvec(J, w)
+    PG[6:] = _cross(moment_d, u)
+    PG[6:] += half_Jd_w
+    PG[6:] -= half_w_tau
 
     # Pairs, i carrying j: C_ij = Sᵢ·Fⱼ and C_ji = (Ṡᵢ, wᵢ)·(Pⱼ, Gⱼ); zero between branches.
-    upper = np.einsum("ixb,jxb->ijb", S, F)
+    upper = np.einsum("xib,xjb->ijb", S, F)
     upper *= cc.upper_mask
-    lower = np.einsum("ixb,jxb->jib", Sd, PG)
+    lower = np.einsum("xib,xjb->jib", Sd, PG)
     lower *= cc.lower_mask
     upper += lower
     return upper
