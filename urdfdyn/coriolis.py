@@ -58,7 +58,7 @@ class CoriolisConstants:
     """Per-joint constants in the aligned joint frames C'ᵢ (Cᵢ turned so that the axis is z):
     ``R_home`` (n, 3, 3), ``p_home`` (n, 3) the pose of C'ᵢ in C'_λ(i) at θ = 0; ``mass``
     (n,), ``moment`` (n, 3) first moment m r, ``inertia_com`` (n, 3, 3) rotational inertia
-    about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless body); ``revolute`` (n,), ``parent`` (n,); ``upper_mask`` (n, n, 1) is 1 where
+    about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless body); ``revolute`` (n,), ``parent`` (n,); ``upper_mask`` (n, n) is 1 where
     i carries j (:func:`~urdfdyn.kinematics.ancestry`), ``lower_mask`` its strict transpose."""
 
     R_home: Array
@@ -122,8 +122,8 @@ def constants(model: Model) -> CoriolisConstants:
         inverse_mass,
         revolute,
         model.joint_parent,
-        carries[:, :, None].astype(float),
-        strict_below[:, :, None].astype(float),
+        carries.astype(float),
+        strict_below.astype(float),
     )
     _CONSTANTS[model] = result
     return result
@@ -143,12 +143,15 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
         rows = slice(start, min(start + CHUNK, N))
         theta = np.ascontiguousarray(model.joint_positions(q[rows]).T)
         theta_d = np.ascontiguousarray(model.joint_rates(qd[rows]).T)
-        C_theta = _chunk(cc, theta, theta_d)  # (n, n, B)
+        C_theta = _chunk(cc, theta, theta_d)  # (B, n, n)
         if coupled:
-            # Σᵢⱼ S_ia C_ij S_jb: over i as one product, then over j as nq products.
-            left = (coupling.T @ C_theta.reshape(n, -1)).reshape(model.nq, n, -1)
-            C_theta = np.matmul(coupling.T, left)
-        C[rows] = C_theta.transpose(2, 0, 1)
+            # Sᵀ C_θ S: the right factor for all samples as one product, then the left one.
+            B = C_theta.shape[0]
+            right = (C_theta.reshape(B * n, n) @ coupling).reshape(B, n, model.nq)
+            both = right.transpose(0, 2, 1).reshape(B * model.nq, n) @ coupling
+            C[rows] = both.reshape(B, model.nq, model.nq).transpose(0, 2, 1)
+        else:
+            C[rows] = C_theta
     return C
 
 
@@ -180,7 +183,7 @@ def _sym_matvec(J: Array, w: Array) -> Array:
 
 
 def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
-    """C_θ (n, n, B) for theta, theta_d (n, B). The pose recursion runs joint by joint on
+    """C_θ (B, n, n) for theta, theta_d (n, B). The pose recursion runs joint by joint on
     (joint, component, sample) arrays; everything after it on (component, joint, sample)
     arrays, one contiguous row per component. A rotation is stored by its columns."""
     n, B = theta.shape
@@ -310,10 +313,11 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
     PG[6:] += half_Jd_w
     PG[6:] -= half_w_tau
 
-    # Pairs, i carrying j: C_ij = Sᵢ·Fⱼ and C_ji = (Ṡᵢ, wᵢ)·(Pⱼ, Gⱼ); zero between branches.
-    upper = np.einsum("xib,xjb->ijb", S, F)
-    upper *= cc.upper_mask
-    lower = np.einsum("xib,xjb->jib", Sd, PG)
+    # Pairs, i carrying j: C_ij = Sᵢ·Fⱼ and C_ji = (Pⱼ, Gⱼ)·(Ṡᵢ, wᵢ); zero between branches.
+    # As B products of (n × k)(k × n) matrices, which leave the samples first.
+    C = np.matmul(S.transpose(2, 1, 0), F.transpose(2, 0, 1))
+    C *= cc.upper_mask
+    lower = np.matmul(PG.transpose(2, 1, 0), Sd.transpose(2, 0, 1))
     lower *= cc.lower_mask
-    upper += lower
-    return upper
+    C += lower
+    return C
