@@ -200,11 +200,15 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
         else:
             # (R_λ R_H) e_k = Σ_m R_H[m, k] R_λ e_m
             np.matmul(cc.R_home[i].T, Rj[par].reshape(3, 3 * B), out=Rj[i].reshape(3, 3 * B))
-            pj[i] = pj[par] + np.tensordot(cc.p_home[i], Rj[par], axes=(0, 0))
+            np.matmul(cc.p_home[i], Rj[par].reshape(3, 3 * B), out=pj[i].reshape(3 * B))
+            pj[i] += pj[par]
         if cc.revolute[i]:
-            x, y = Rj[i, 0].copy(), Rj[i, 1]
-            Rj[i, 0] = c[i] * x + s[i] * y
-            Rj[i, 1] = c[i] * y - s[i] * x
+            x, y = Rj[i, 0], Rj[i, 1]
+            x_s = x * s[i]
+            x *= c[i]
+            x += y * s[i]
+            y *= c[i]
+            y -= x_s
         else:
             pj[i] += theta[i] * Rj[i, 2]
     # R c' (the first moment about the joint origin) and T[l] = R J'_com e_l, as products
