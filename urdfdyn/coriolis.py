@@ -58,8 +58,11 @@ class CoriolisConstants:
     """Per-joint constants in the aligned joint frames C'ᵢ (Cᵢ turned so that the axis is z):
     ``R_home`` (n, 3, 3), ``p_home`` (n, 3) the pose of C'ᵢ in C'_λ(i) at θ = 0; ``mass``
     (n,), ``moment`` (n, 3) first moment m r, ``inertia_com`` (n, 3, 3) rotational inertia
-    about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless body); ``revolute`` (n,), ``parent`` (n,); ``upper_mask`` (n, n) is 1 where
-    i carries j (:func:`~urdfdyn.kinematics.ancestry`), ``lower_mask`` its strict transpose."""
+    about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless
+    body); ``revolute`` (n,), ``prismatic`` the indices of the prismatic joints,
+    ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,); ``upper_mask`` (n, n)
+    is 1 where i carries j (:func:`~urdfdyn.kinematics.ancestry`), ``lower_mask`` its strict
+    transpose."""
 
     R_home: Array
     p_home: Array
@@ -68,6 +71,8 @@ class CoriolisConstants:
     inertia_com: Array
     inverse_mass: Array
     revolute: NDArray[np.bool_]
+    prismatic: NDArray[np.int64]
+    composite_mass: Array
     parent: NDArray[np.int64]
     upper_mask: Array
     lower_mask: Array
@@ -112,6 +117,7 @@ def constants(model: Model) -> CoriolisConstants:
         c = moment[i]
         inertia[i] = M[3:, 3:] - inverse_mass[i] * (c @ c * np.eye(3) - np.outer(c, c))
     carries = ancestry(model)
+    composite_mass = carries.astype(float) @ mass  # Σ over the subtree of each joint
     strict_below = (carries & ~np.eye(n, dtype=bool)).T
     result = CoriolisConstants(
         R_home,
@@ -121,6 +127,8 @@ def constants(model: Model) -> CoriolisConstants:
         inertia,
         inverse_mass,
         revolute,
+        np.flatnonzero(~revolute),
+        composite_mass,
         model.joint_parent,
         carries.astype(float),
         strict_below.astype(float),
@@ -132,24 +140,25 @@ def constants(model: Model) -> CoriolisConstants:
 def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
     """C (N, nq, nq) for q, qd (N, nq), chunk by chunk; C_q = Sᵀ C_θ S with S the coupling
     :attr:`~urdfdyn.model.Model.coordinate_matrix`."""
-    N, n = q.shape[0], model.n_joints
+    N, n, nq = q.shape[0], model.n_joints, model.nq
     cc = constants(model)
     coupling = model.coordinate_matrix
-    coupled = coupling.shape != (model.n_joints, model.n_joints) or not np.array_equal(
-        coupling, np.eye(model.n_joints)
-    )
-    C = np.empty((N, model.nq, model.nq))
+    coupled = coupling.shape != (n, n) or not np.array_equal(coupling, np.eye(n))
+    C = np.empty((N, nq, nq))
+    scratch: dict[int, dict[str, Array]] = {}  # by chunk length
     for start in range(0, N, CHUNK):
         rows = slice(start, min(start + CHUNK, N))
+        B = rows.stop - rows.start
+        work = scratch.setdefault(B, _scratch(n, nq, B))
         theta = np.ascontiguousarray(model.joint_positions(q[rows]).T)
         theta_d = np.ascontiguousarray(model.joint_rates(qd[rows]).T)
-        C_theta = _chunk(cc, theta, theta_d)  # (B, n, n)
+        C_theta = _chunk(cc, theta, theta_d, work)  # (B, n, n)
         if coupled:
             # Sᵀ C_θ S: the right factor for all samples as one product, then the left one.
-            B = C_theta.shape[0]
-            right = (C_theta.reshape(B * n, n) @ coupling).reshape(B, n, model.nq)
-            both = right.transpose(0, 2, 1).reshape(B * model.nq, n) @ coupling
-            C[rows] = both.reshape(B, model.nq, model.nq).transpose(0, 2, 1)
+            right = np.matmul(C_theta.reshape(B * n, n), coupling, out=work["right"])
+            right = right.reshape(B, n, nq).transpose(0, 2, 1).reshape(B * nq, n)
+            both = np.matmul(right, coupling, out=work["both"]).reshape(B, nq, nq)
+            C[rows] = both.transpose(0, 2, 1)
         else:
             C[rows] = C_theta
     return C
@@ -160,10 +169,41 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
 SYM = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 ENTRY = ((0, 3, 4), (3, 1, 5), (4, 5, 2))
 
+_SHAPES = {
+    "Rj": ("n", 3, 3, "B"),
+    "pj": ("n", 3, "B"),
+    "d": ("n", 1, "3B"),
+    "T": ("n", 3, "3B"),
+    "R": (3, 3, "n", "B"),
+    "T_": (3, 3, "n", "B"),
+    "p": (3, "n", "B"),
+    "S": (6, "n", "B"),
+    "V": (6, "n", "B"),
+    "Sd": (9, "n", "B"),
+    "Q": (21, "n", "B"),
+    "wJ": (3, 3, "n", "B"),
+    "F": (6, "n", "B"),
+    "PG": (9, "n", "B"),
+    "a3": (3, "n", "B"),
+    "b3": (3, "n", "B"),
+    "half_Jd_w": (3, "n", "B"),
+    "half_w_tau": (3, "n", "B"),
+    "C": ("B", "n", "n"),
+    "lower": ("B", "n", "n"),
+    "right": ("Bn", "nq"),
+    "both": ("Bnq", "nq"),
+}
 
-def _cross(a: Array, b: Array) -> Array:
-    """a × b for (3, n, B) component rows."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+
+def _scratch(n: int, nq: int, B: int) -> dict[str, Array]:
+    """The arrays of one chunk, allocated once and reused from chunk to chunk (fresh memory
+    costs a page fault per page on first touch)."""
+    size = {"n": n, "B": B, "3B": 3 * B, "Bn": B * n, "Bnq": B * nq, "nq": nq}
+    return {k: np.empty([size.get(x, x) for x in shape]) for k, shape in _SHAPES.items()}
+
+
+def _cross(a: Array, b: Array, out: Array) -> Array:
+    """out = a × b for (3, n, B) component rows."""
     for k in range(3):
         k1, k2 = (k + 1) % 3, (k + 2) % 3
         np.multiply(a[k1], b[k2], out=out[k])
@@ -171,25 +211,33 @@ def _cross(a: Array, b: Array) -> Array:
     return out
 
 
-def _sym_matvec(J: Array, w: Array) -> Array:
-    """J w for J (6, n, B) symmetric (rows SYM) and w (3, n, B)."""
-    out = np.empty(w.shape)
+def _cross_add(a: Array, b: Array, out: Array) -> Array:
+    """out += a × b for (3, n, B) component rows."""
+    for k in range(3):
+        k1, k2 = (k + 1) % 3, (k + 2) % 3
+        out[k] += a[k1] * b[k2]
+        out[k] -= a[k2] * b[k1]
+    return out
+
+
+def _sym_matvec_add(J: Array, w: Array, out: Array) -> Array:
+    """out += J w for J (6, n, B) symmetric (rows SYM) and w (3, n, B)."""
     for a in range(3):
         e = ENTRY[a]
-        np.multiply(J[e[0]], w[0], out=out[a])
+        out[a] += J[e[0]] * w[0]
         out[a] += J[e[1]] * w[1]
         out[a] += J[e[2]] * w[2]
     return out
 
 
-def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
-    """C_θ (B, n, n) for theta, theta_d (n, B). The pose recursion runs joint by joint on
-    (joint, component, sample) arrays; everything after it on (component, joint, sample)
-    arrays, one contiguous row per component. A rotation is stored by its columns."""
+def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, Array]) -> Array:
+    """C_θ (B, n, n) for theta, theta_d (n, B), in ``work["C"]`` (see :func:`_scratch`). The
+    pose recursion runs joint by joint on (joint, component, sample) arrays; everything after
+    it on (component, joint, sample) arrays, one contiguous row per component. A rotation is
+    stored by its columns."""
     n, B = theta.shape
     c, s = np.cos(theta), np.sin(theta)
-    Rj = np.empty((n, 3, 3, B))  # Rj[i, k] = Rᵢ e_k
-    pj = np.empty((n, 3, B))
+    Rj, pj = work["Rj"], work["pj"]  # Rj[i, k] = Rᵢ e_k
 
     # Poses g_{0i} = g_{0λ} H exp(e_z θ): columns R_λ R_H, then the joint turns columns 0, 1.
     for i in range(n):
@@ -214,22 +262,28 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
     # R c' (the first moment about the joint origin) and T[l] = R J'_com e_l, as products
     # over the joints, then every array component-major.
     Rflat = Rj.reshape(n, 3, 3 * B)
-    d = np.matmul(cc.moment[:, None, :], Rflat).reshape(n, 3, B).transpose(1, 0, 2)
-    T = np.matmul(cc.inertia_com, Rflat).reshape(n, 3, 3, B).transpose(1, 2, 0, 3).copy()
-    R = Rj.transpose(1, 2, 0, 3).copy()  # R[k, a] = (Rᵢ e_k)_a, (3, 3, n, B)
-    p = pj.transpose(1, 0, 2).copy()
+    np.matmul(cc.moment[:, None, :], Rflat, out=work["d"])
+    np.matmul(cc.inertia_com, Rflat, out=work["T"])
+    R, T, p = work["R"], work["T_"], work["p"]  # R[k, a] = (Rᵢ e_k)_a
+    np.copyto(R, Rj.transpose(1, 2, 0, 3))
+    np.copyto(T, work["T"].reshape(n, 3, 3, B).transpose(1, 2, 0, 3))
+    np.copyto(p, pj.transpose(1, 0, 2))
+    d = work["d"].reshape(n, 3, B).transpose(1, 0, 2)
     axis = R[2]
     m = cc.mass[:, None]
 
     # Joint twists Sᵢ = (u, w): revolute (p × a, a), prismatic (a, 0).
-    rev = cc.revolute[:, None]
-    S = np.empty((6, n, B))
-    S[:3] = np.where(rev, _cross(p, axis), axis)
-    S[3:] = np.where(rev, axis, 0.0)
+    S = work["S"]
     u, w = S[:3], S[3:]
+    _cross(p, axis, out=u)
+    w[...] = axis
+    if cc.prismatic.size:
+        u[:, cc.prismatic] = axis[:, cc.prismatic]
+        w[:, cc.prismatic] = 0.0
 
     # Body twists V_i = V_λ + Sᵢ θ̇ᵢ (V₀ = 0).
-    V = S * theta_d
+    V = work["V"]
+    np.multiply(S, theta_d, out=V)
     for i in range(n):
         par = cc.parent[i]
         if par >= 0:
@@ -237,24 +291,26 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
     v, omega = V[:3], V[3:]
 
     # Ṡᵢ = [Vᵢ, Sᵢ] = (ω × u + v × w, ω × w); with wᵢ beside it for the pair products.
-    Sd = np.empty((9, n, B))
-    Sd[:3] = _cross(omega, u)
-    Sd[:3] += _cross(v, w)
-    Sd[3:6] = _cross(omega, w)
-    Sd[6:] = w
+    Sd = work["Sd"]
     ud, wd = Sd[:3], Sd[3:6]
+    _cross(omega, u, out=ud)
+    _cross_add(v, w, out=ud)
+    _cross(omega, w, out=wd)
+    Sd[6:] = w
 
     # Body inertias in the root frame, stored with their motion in Q (21, n, B) as
     # c (0:3), J (3:9), ċ (9:12), J̇ (12:18), τ (18:21).
-    Q = np.empty((21, n, B))
+    Q = work["Q"]
     # c = m p + R c' (first moment about the root origin)
     moment = Q[0:3]
     np.multiply(m, p, out=moment)
     moment += d
     # J = R J'_com Rᵀ + (|c|² I − c cᵀ)/m.
     J = Q[3:9]
-    com = moment * cc.inverse_mass[:, None]
-    cc2 = com[0] * moment[0] + com[1] * moment[1] + com[2] * moment[2]
+    com = np.multiply(moment, cc.inverse_mass[:, None], out=work["a3"])
+    cc2 = com[0] * moment[0]
+    cc2 += com[1] * moment[1]
+    cc2 += com[2] * moment[2]
     for row, (a, b) in enumerate(SYM):
         np.multiply(T[0, a], R[0, b], out=J[row])
         J[row] += T[1, a] * R[1, b]
@@ -266,16 +322,19 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
     # Their motion: ċ = m v + ω × c (the linear momentum), J̇ = ω̂J − Jω̂ + 2(c·v)I − v cᵀ − c vᵀ,
     # and the angular momentum τ = c × v + J ω.
     moment_d = Q[9:12]
-    moment_d[...] = _cross(omega, moment)
+    _cross(omega, moment, out=moment_d)
     moment_d += m * v
-    wJ = np.empty((3, 3, n, B))  # wJ[a, b] = (ω̂J)_ab = ω_{a+1} J_{a+2,b} − ω_{a+2} J_{a+1,b}
+    wJ = work["wJ"]  # wJ[a, b] = (ω̂J)_ab = ω_{a+1} J_{a+2,b} − ω_{a+2} J_{a+1,b}
     for a in range(3):
         a1, a2 = (a + 1) % 3, (a + 2) % 3
         for b in range(3):
             np.multiply(omega[a1], J[ENTRY[a2][b]], out=wJ[a, b])
             wJ[a, b] -= omega[a2] * J[ENTRY[a1][b]]
     Jd = Q[12:18]
-    cv2 = 2.0 * (moment[0] * v[0] + moment[1] * v[1] + moment[2] * v[2])
+    cv2 = moment[0] * v[0]
+    cv2 += moment[1] * v[1]
+    cv2 += moment[2] * v[2]
+    cv2 *= 2.0
     for row, (a, b) in enumerate(SYM):
         np.add(wJ[a, b], wJ[b, a], out=Jd[row])
         Jd[row] -= v[a] * moment[b]
@@ -283,45 +342,43 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array) -> Array:
         if a == b:
             Jd[row] += cv2
     tau = Q[18:21]
-    tau[...] = _cross(moment, v)
-    tau += _sym_matvec(J, omega)
+    _cross(moment, v, out=tau)
+    _sym_matvec_add(J, omega, out=tau)
 
     # Composites from the leaves inward: (c, J, ċ, J̇, τ) summed over each subtree.
-    mc = cc.mass.copy()
     for i in reversed(range(n)):
         par = cc.parent[i]
         if par >= 0:
             Q[:, par] += Q[:, i]
-            mc[par] += mc[i]
-    mc = mc[:, None]
+    mc = cc.composite_mass[:, None]
 
     # Fⱼ = Icⱼ Ṡⱼ + Bcⱼ Sⱼ, Gⱼ = Bcⱼᵀ Sⱼ (angular part; linear part 0), Pⱼ = Icⱼ Sⱼ.
-    half_Jd_w = _sym_matvec(Jd, w)
+    half_Jd_w = work["half_Jd_w"]
+    half_Jd_w[...] = 0.0
+    _sym_matvec_add(Jd, w, out=half_Jd_w)
     half_Jd_w *= 0.5
-    half_w_tau = _cross(w, tau)
+    half_w_tau = _cross(w, tau, out=work["half_w_tau"])
     half_w_tau *= 0.5
-    F = np.empty((6, n, B))
-    F[:3] = _cross(wd, moment)
-    F[:3] += _cross(w, moment_d)
-    F[:3] += mc * ud
-    F[3:] = _cross(moment, ud)
-    F[3:] += _sym_matvec(J, wd)
-    F[3:] += half_Jd_w
-    F[3:] += half_w_tau
-    PG = np.empty((9, n, B))
-    PG[:3] = _cross(w, moment)
-    PG[:3] += mc * u
-    PG[3:6] = _cross(moment, u)
-    PG[3:6] += _sym_matvec(J, w)
-    PG[6:] = _cross(moment_d, u)
-    PG[6:] += half_Jd_w
-    PG[6:] -= half_w_tau
+    F = work["F"]
+    np.multiply(mc, ud, out=F[:3])
+    _cross_add(wd, moment, out=F[:3])
+    _cross_add(w, moment_d, out=F[:3])
+    np.add(half_Jd_w, half_w_tau, out=F[3:])
+    _cross_add(moment, ud, out=F[3:])
+    _sym_matvec_add(J, wd, out=F[3:])
+    PG = work["PG"]
+    np.multiply(mc, u, out=PG[:3])
+    _cross_add(w, moment, out=PG[:3])
+    _cross(moment, u, out=PG[3:6])
+    _sym_matvec_add(J, w, out=PG[3:6])
+    np.subtract(half_Jd_w, half_w_tau, out=PG[6:])
+    _cross_add(moment_d, u, out=PG[6:])
 
     # Pairs, i carrying j: C_ij = Sᵢ·Fⱼ and C_ji = (Pⱼ, Gⱼ)·(Ṡᵢ, wᵢ); zero between branches.
     # As B products of (n × k)(k × n) matrices, which leave the samples first.
-    C = np.matmul(S.transpose(2, 1, 0), F.transpose(2, 0, 1))
+    C = np.matmul(S.transpose(2, 1, 0), F.transpose(2, 0, 1), out=work["C"])
     C *= cc.upper_mask
-    lower = np.matmul(PG.transpose(2, 1, 0), Sd.transpose(2, 0, 1))
+    lower = np.matmul(PG.transpose(2, 1, 0), Sd.transpose(2, 0, 1), out=work["lower"])
     lower *= cc.lower_mask
     C += lower
     return C
