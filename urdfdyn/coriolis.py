@@ -60,9 +60,9 @@ class CoriolisConstants:
     (n,), ``moment`` (n, 3) first moment m r, ``inertia_com`` (n, 3, 3) rotational inertia
     about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless
     body); ``revolute`` (n,), ``prismatic`` the indices of the prismatic joints,
-    ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,); ``upper_mask`` (n, n)
-    is 1 where i carries j (:func:`~urdfdyn.kinematics.ancestry`), ``lower_mask`` its strict
-    transpose."""
+    ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,); ``lower_mask`` (n, n) true
+    where j strictly carries i (:func:`~urdfdyn.kinematics.ancestry`), ``unrelated`` where
+    neither carries the other."""
 
     R_home: Array
     p_home: Array
@@ -74,8 +74,8 @@ class CoriolisConstants:
     prismatic: NDArray[np.int64]
     composite_mass: Array
     parent: NDArray[np.int64]
-    upper_mask: Array
-    lower_mask: Array
+    lower_mask: NDArray[np.bool_]
+    unrelated: NDArray[np.bool_]
 
 
 _CONSTANTS: WeakKeyDictionary[Model, CoriolisConstants] = WeakKeyDictionary()
@@ -130,8 +130,8 @@ def constants(model: Model) -> CoriolisConstants:
         np.flatnonzero(~revolute),
         composite_mass,
         model.joint_parent,
-        carries.astype(float),
-        strict_below.astype(float),
+        strict_below,
+        ~(carries | carries.T),
     )
     _CONSTANTS[model] = result
     return result
@@ -217,6 +217,16 @@ def _cross_add(a: Array, b: Array, out: Array) -> Array:
         k1, k2 = (k + 1) % 3, (k + 2) % 3
         out[k] += a[k1] * b[k2]
         out[k] -= a[k2] * b[k1]
+    return out
+
+
+def _sym_matvec(J: Array, w: Array, out: Array) -> Array:
+    """out = J w for J (6, n, B) symmetric (rows SYM) and w (3, n, B)."""
+    for a in range(3):
+        e = ENTRY[a]
+        np.multiply(J[e[0]], w[0], out=out[a])
+        out[a] += J[e[1]] * w[1]
+        out[a] += J[e[2]] * w[2]
     return out
 
 
@@ -353,9 +363,7 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     mc = cc.composite_mass[:, None]
 
     # Fⱼ = Icⱼ Ṡⱼ + Bcⱼ Sⱼ, Gⱼ = Bcⱼᵀ Sⱼ (angular part; linear part 0), Pⱼ = Icⱼ Sⱼ.
-    half_Jd_w = work["half_Jd_w"]
-    half_Jd_w[...] = 0.0
-    _sym_matvec_add(Jd, w, out=half_Jd_w)
+    half_Jd_w = _sym_matvec(Jd, w, out=work["half_Jd_w"])
     half_Jd_w *= 0.5
     half_w_tau = _cross(w, tau, out=work["half_w_tau"])
     half_w_tau *= 0.5
@@ -369,16 +377,16 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     PG = work["PG"]
     np.multiply(mc, u, out=PG[:3])
     _cross_add(w, moment, out=PG[:3])
-    _cross(moment, u, out=PG[3:6])
-    _sym_matvec_add(J, w, out=PG[3:6])
+    _sym_matvec(J, w, out=PG[3:6])
+    _cross_add(moment, u, out=PG[3:6])
     np.subtract(half_Jd_w, half_w_tau, out=PG[6:])
     _cross_add(moment_d, u, out=PG[6:])
 
     # Pairs, i carrying j: C_ij = Sᵢ·Fⱼ and C_ji = (Pⱼ, Gⱼ)·(Ṡᵢ, wᵢ); zero between branches.
     # As B products of (n × k)(k × n) matrices, which leave the samples first.
     C = np.matmul(S.transpose(2, 1, 0), F.transpose(2, 0, 1), out=work["C"])
-    C *= cc.upper_mask
     lower = np.matmul(PG.transpose(2, 1, 0), Sd.transpose(2, 0, 1), out=work["lower"])
-    lower *= cc.lower_mask
-    C += lower
+    np.copyto(C, lower, where=cc.lower_mask)
+    if cc.unrelated.any():
+        C *= ~cc.unrelated
     return C
