@@ -149,18 +149,17 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
     for start in range(0, N, CHUNK):
         rows = slice(start, min(start + CHUNK, N))
         B = rows.stop - rows.start
-        work = scratch.setdefault(B, _scratch(n, nq, B))
+        if B not in scratch:
+            scratch[B] = _scratch(n, nq, B)
+        work = scratch[B]
         theta = np.ascontiguousarray(model.joint_positions(q[rows]).T)
         theta_d = np.ascontiguousarray(model.joint_rates(qd[rows]).T)
-        C_theta = _chunk(cc, theta, theta_d, work)  # (B, n, n)
         if coupled:
-            # Sᵀ C_θ S: the right factor for all samples as one product, then the left one.
-            right = np.matmul(C_theta.reshape(B * n, n), coupling, out=work["right"])
-            right = right.reshape(B, n, nq).transpose(0, 2, 1).reshape(B * nq, n)
-            both = np.matmul(right, coupling, out=work["both"]).reshape(B, nq, nq)
-            C[rows] = both.transpose(0, 2, 1)
+            C_theta = _chunk(cc, theta, theta_d, work, work["C"])  # (B, n, n)
+            # Sᵀ C_θ S, as B small products
+            np.matmul(np.matmul(coupling.T, C_theta, out=work["left"]), coupling, out=C[rows])
         else:
-            C[rows] = C_theta
+            _chunk(cc, theta, theta_d, work, C[rows])
     return C
 
 
@@ -190,15 +189,14 @@ _SHAPES = {
     "half_w_tau": (3, "n", "B"),
     "C": ("B", "n", "n"),
     "lower": ("B", "n", "n"),
-    "right": ("Bn", "nq"),
-    "both": ("Bnq", "nq"),
+    "left": ("B", "nq", "n"),
 }
 
 
 def _scratch(n: int, nq: int, B: int) -> dict[str, Array]:
     """The arrays of one chunk, allocated once and reused from chunk to chunk (fresh memory
     costs a page fault per page on first touch)."""
-    size = {"n": n, "B": B, "3B": 3 * B, "Bn": B * n, "Bnq": B * nq, "nq": nq}
+    size = {"n": n, "B": B, "3B": 3 * B, "nq": nq}
     return {k: np.empty([size.get(x, x) for x in shape]) for k, shape in _SHAPES.items()}
 
 
@@ -240,8 +238,11 @@ def _sym_matvec_add(J: Array, w: Array, out: Array) -> Array:
     return out
 
 
-def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, Array]) -> Array:
-    """C_θ (B, n, n) for theta, theta_d (n, B), in ``work["C"]`` (see :func:`_scratch`). The
+def _chunk(
+    cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, Array], out: Array
+) -> Array:
+    """C_θ (B, n, n) for theta, theta_d (n, B), written to ``out``; ``work`` holds the
+    intermediate arrays (see :func:`_scratch`). The
     pose recursion runs joint by joint on (joint, component, sample) arrays; everything after
     it on (component, joint, sample) arrays, one contiguous row per component. A rotation is
     stored by its columns."""
@@ -384,7 +385,7 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
 
     # Pairs, i carrying j: C_ij = Sᵢ·Fⱼ and C_ji = (Pⱼ, Gⱼ)·(Ṡᵢ, wᵢ); zero between branches.
     # As B products of (n × k)(k × n) matrices, which leave the samples first.
-    C = np.matmul(S.transpose(2, 1, 0), F.transpose(2, 0, 1), out=work["C"])
+    C = np.matmul(S.transpose(2, 1, 0), F.transpose(2, 0, 1), out=out)
     lower = np.matmul(PG.transpose(2, 1, 0), Sd.transpose(2, 0, 1), out=work["lower"])
     np.copyto(C, lower, where=cc.lower_mask)
     if cc.unrelated.any():
