@@ -29,10 +29,16 @@ J̇ = ω̂ J − J ω̂ + 2 (c·v) I₃ − v cᵀ − c vᵀ. For a twist s = (
 
 with (u, w) = Sⱼ, (u', w') = Ṡⱼ, τ the angular part of hcⱼ and (m, c, J, ċ, J̇) composite.
 
-Arrangement as in :mod:`urdfdyn.fast`: joint frames turned so that every axis is z (the joint
-motion is a planar rotation of two columns of the root rotation), arrays stored
-(joints, components, samples) so that every step is a few vector operations over the samples,
-and chunks of ``CHUNK`` samples.
+Arrangement for throughput (as in :mod:`urdfdyn.fast`):
+
+1. joint frames turned so that every axis is z: the joint motion turns two columns of the
+   root rotation in the pose recursion, the only step that runs joint by joint besides the
+   sums over parents;
+2. everything else on (component, joint, sample) arrays, one contiguous row per component,
+   so that each formula above is a few vector operations over all joints and samples;
+3. the pair products as B small (n × k)(k × n) matrix products, which leave the result
+   samples-first;
+4. chunks of ``CHUNK`` samples whose arrays are allocated once per call and reused.
 """
 
 from __future__ import annotations
