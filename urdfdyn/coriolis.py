@@ -55,8 +55,9 @@ from .spatial import adjoint, pose
 
 Array = NDArray[np.float64]
 
-CHUNK = 512
-"""Samples per chunk (the (n, n, CHUNK) pair products stay in cache)."""
+CHUNK = 768
+"""Samples per chunk: long enough that each vector operation amortizes its call, short enough
+that the chunk's arrays stay small (measured on the Panda: 512 to 1000 are alike)."""
 
 
 @dataclass(frozen=True)
@@ -190,7 +191,6 @@ _SHAPES = {
     "F": (6, "n", "B"),
     "PG": (9, "n", "B"),
     "a3": (3, "n", "B"),
-    "b3": (3, "n", "B"),
     "half_Jd_w": (3, "n", "B"),
     "half_w_tau": (3, "n", "B"),
     "C": ("B", "n", "n"),
