@@ -67,9 +67,10 @@ class CoriolisConstants:
     (n,), ``moment`` (n, 3) first moment m r, ``inertia_com`` (n, 3, 3) rotational inertia
     about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless
     body); ``revolute`` (n,), ``prismatic`` the indices of the prismatic joints,
-    ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,); ``lower_mask`` (n, n) true
-    where j strictly carries i (:func:`~urdfdyn.kinematics.ancestry`), ``unrelated`` where
-    neither carries the other."""
+    ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,); ``lower_index`` the flat
+    indices of the entries (i, j) of an n × n matrix where j strictly carries i
+    (:func:`~urdfdyn.kinematics.ancestry`), ``unrelated_index`` those where neither carries
+    the other."""
 
     R_home: Array
     p_home: Array
@@ -81,8 +82,8 @@ class CoriolisConstants:
     prismatic: NDArray[np.int64]
     composite_mass: Array
     parent: NDArray[np.int64]
-    lower_mask: NDArray[np.bool_]
-    unrelated: NDArray[np.bool_]
+    lower_index: NDArray[np.int64]
+    unrelated_index: NDArray[np.int64]
 
 
 _CONSTANTS: WeakKeyDictionary[Model, CoriolisConstants] = WeakKeyDictionary()
@@ -137,8 +138,8 @@ def constants(model: Model) -> CoriolisConstants:
         np.flatnonzero(~revolute),
         composite_mass,
         model.joint_parent,
-        strict_below,
-        ~(carries | carries.T),
+        np.flatnonzero(strict_below),
+        np.flatnonzero(~(carries | carries.T)),
     )
     _CONSTANTS[model] = result
     return result
@@ -393,7 +394,9 @@ def _chunk(
     # As B products of (n × k)(k × n) matrices, which leave the samples first.
     C = np.matmul(S.transpose(2, 1, 0), F.transpose(2, 0, 1), out=out)
     lower = np.matmul(PG.transpose(2, 1, 0), Sd.transpose(2, 0, 1), out=work["lower"])
-    np.copyto(C, lower, where=cc.lower_mask)
-    if cc.unrelated.any():
-        C *= ~cc.unrelated
+    # Entries taken from the lower products, then zeros between branches, by flat index.
+    C_flat = C.reshape(B, n * n)
+    C_flat[:, cc.lower_index] = lower.reshape(B, n * n)[:, cc.lower_index]
+    if cc.unrelated_index.size:
+        C_flat[:, cc.unrelated_index] = 0.0
     return C
