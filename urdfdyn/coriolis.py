@@ -176,13 +176,15 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
 SYM = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 ENTRY = ((0, 3, 4), (3, 1, 5), (4, 5, 2))
 
+# The arrays of one chunk, by name: joint-major ones for the pose recursion (Rj, pj and the
+# products d, T over joints), component-major ones after it (Tc is T transposed).
 _SHAPES = {
     "Rj": ("n", 3, 3, "B"),
     "pj": ("n", 3, "B"),
     "d": ("n", 1, "3B"),
     "T": ("n", 3, "3B"),
     "R": (3, 3, "n", "B"),
-    "T_": (3, 3, "n", "B"),
+    "Tc": (3, 3, "n", "B"),
     "p": (3, "n", "B"),
     "S": (6, "n", "B"),
     "V": (6, "n", "B"),
@@ -282,7 +284,7 @@ def _chunk(
     Rflat = Rj.reshape(n, 3, 3 * B)
     np.matmul(cc.moment[:, None, :], Rflat, out=work["d"])
     np.matmul(cc.inertia_com, Rflat, out=work["T"])
-    R, T, p = work["R"], work["T_"], work["p"]  # R[k, a] = (Rᵢ e_k)_a
+    R, T, p = work["R"], work["Tc"], work["p"]  # R[k, a] = (Rᵢ e_k)_a
     np.copyto(R, Rj.transpose(1, 2, 0, 3))
     np.copyto(T, work["T"].reshape(n, 3, 3, B).transpose(1, 2, 0, 3))
     np.copyto(p, pj.transpose(1, 0, 2))
