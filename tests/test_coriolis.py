@@ -77,7 +77,7 @@ def _reference(model, q, qd):
 @pytest.mark.parametrize("model", _loadable() + _notes_robots())
 def test_equals_christoffel_reference(model, monkeypatch):
     # 5 states in chunks of 2: two full chunks and a partial one.
-    monkeypatch.setattr(coriolis, "CHUNK", 2)
+    monkeypatch.setattr(coriolis, "CHUNK_ROWS", 2 * max(model.n_joints, 1))
     q, qd, _ = random_states(model, 5, seed=7)
     C = lagrangian.coriolis_matrix(model, q, qd)
     err = _rel(C, _reference(model, q, qd))
@@ -124,7 +124,7 @@ def test_chunk_boundaries(panda, monkeypatch):
     q, qd, _ = random_states(panda, 9, seed=5)
     whole = lagrangian.coriolis_matrix(panda, q, qd)
     for chunk in (1, 4, 8, 9):
-        monkeypatch.setattr(coriolis, "CHUNK", chunk)
+        monkeypatch.setattr(coriolis, "CHUNK_ROWS", chunk * panda.n_joints)
         err = _rel(lagrangian.coriolis_matrix(panda, q, qd), whole)
         assert err <= 1e-14, f"Coriolis matrix in chunks of {chunk}: relative error {err:.2e}"
 

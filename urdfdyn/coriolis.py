@@ -38,7 +38,8 @@ Arrangement for throughput (as in :mod:`urdfdyn.fast`):
    so that each formula above is a few vector operations over all joints and samples;
 3. the pair products as B small (n × k)(k × n) matrix products, which leave the result
    samples-first;
-4. chunks of ``CHUNK`` samples whose arrays are allocated once per call and reused.
+4. chunks of ``CHUNK_ROWS // n`` samples whose arrays are allocated once per call and
+   reused.
 """
 
 from __future__ import annotations
@@ -55,9 +56,11 @@ from .spatial import adjoint, pose
 
 Array = NDArray[np.float64]
 
-CHUNK = 768
-"""Samples per chunk: long enough that each vector operation amortizes its call, short enough
-that the chunk's arrays stay small (measured on the Panda: 512 to 1000 are alike)."""
+CHUNK_ROWS = 7168
+"""Joint-samples per chunk: a chunk holds ``CHUNK_ROWS // n`` samples, so that each component
+row has about this many entries whatever the robot; long enough to amortize each vector
+operation's call, short enough to stay in cache (measured: the Panda, n = 9, is fastest at
+512 to 1000 samples per chunk, Talos reduced, n = 32, at 128 to 216)."""
 
 
 @dataclass(frozen=True)
@@ -154,8 +157,9 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
     coupled = coupling.shape != (n, n) or not np.array_equal(coupling, np.eye(n))
     C = np.empty((N, nq, nq))
     scratch: dict[int, dict[str, Array]] = {}  # by chunk length
-    for start in range(0, N, CHUNK):
-        rows = slice(start, min(start + CHUNK, N))
+    chunk = max(1, CHUNK_ROWS // max(n, 1))
+    for start in range(0, N, chunk):
+        rows = slice(start, min(start + chunk, N))
         B = rows.stop - rows.start
         if B not in scratch:
             scratch[B] = _scratch(n, nq, B)
