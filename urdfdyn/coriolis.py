@@ -207,10 +207,17 @@ _SHAPES = {
 
 
 def _scratch(n: int, nq: int, B: int) -> dict[str, Array]:
-    """The arrays of one chunk, allocated once and reused from chunk to chunk (fresh memory
-    costs a page fault per page on first touch)."""
+    """The arrays of one chunk, allocated once per call and reused from chunk to chunk, as
+    views of one block (fresh memory costs a page fault per page on first touch; one large
+    block freed at the end of a call is typically reused by the next call without faults)."""
     size = {"n": n, "B": B, "3B": 3 * B, "nq": nq}
-    return {k: np.empty([size.get(x, x) for x in shape]) for k, shape in _SHAPES.items()}
+    shapes = {k: tuple(size.get(x, x) for x in shape) for k, shape in _SHAPES.items()}
+    block = np.empty(sum(int(np.prod(shape)) for shape in shapes.values()))
+    views, at = {}, 0
+    for k, shape in shapes.items():
+        views[k] = block[at : at + int(np.prod(shape))].reshape(shape)
+        at += views[k].size
+    return views
 
 
 def _cross(a: Array, b: Array, out: Array) -> Array:
