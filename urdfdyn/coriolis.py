@@ -1,0 +1,415 @@
+"""The Christoffel Coriolis matrix in O(n²) per sample, vectorized over the batch (issue 6).
+
+Everything is in the root (spatial) frame. With Sⱼ the spatial twist of joint j, Vₗ the
+spatial twist of body l, Iₗ its spatial inertia and hₗ = Iₗ Vₗ its momentum, the body
+Jacobian columns are the Sⱼ of the joints carrying l, Ṡⱼ = [Vⱼ, Sⱼ] and
+İₗ = −ad_{Vₗ}ᵀ Iₗ − Iₗ ad_{Vₗ}. Then
+
+    C = Σₗ Jₗᵀ (Iₗ J̇ₗ + Bₗ Jₗ),    Bₗ = ½ (İₗ + X(hₗ)),    X(h) s = −ad_sᵀ h,
+
+is the Christoffel matrix: C + Cᵀ = Ṁ (B + Bᵀ = İ, X skew), C q̇ = Σ Jᵀ(I J̇ q̇ − ad_Vᵀ h)
+(the velocity terms of Newton–Euler), and C(q, x) y = C(q, y) x (the difference
+Σₗ Jₗᵀ(Iₗ(J̇ₗ(x) y − J̇ₗ(y) x) − Iₗ [Vₗ(x), Vₗ(y)]) vanishes), which together fix Γ uniquely.
+Every term is linear in the body, so composites summed from the leaves, Icⱼ = Σ_{l ⊒ j} Iₗ and
+Bcⱼ = ½ (İcⱼ + X(hcⱼ)), give for i carrying j (i = j included)
+
+    C_ij = Sᵢᵀ (Icⱼ Ṡⱼ + Bcⱼ Sⱼ) = Sᵢ · Fⱼ,
+    C_ji = Sⱼᵀ (Icⱼ Ṡᵢ + Bcⱼ Sᵢ) = Ṡᵢ · Pⱼ + Sᵢ · Gⱼ,    Pⱼ = Icⱼ Sⱼ, Gⱼ = Bcⱼᵀ Sⱼ,
+
+and zero between branches: O(n) per joint plus a 6-vector dot product per pair.
+
+An inertia in the root frame is stored by its mass m, first moment c = Σ m r and rotational
+inertia J = Σ m (|r|² I − r rᵀ) about the root origin, I = [[m I₃, −ĉ], [ĉ, J]]; with
+V = (v, ω) its motion gives ċ = m v + ω × c (which is also the linear momentum) and
+J̇ = ω̂ J − J ω̂ + 2 (c·v) I₃ − v cᵀ − c vᵀ. For a twist s = (u, w) this makes
+
+    Fⱼ = (m u' + w' × c + w × ċ,  c × u' + J w' + ½ J̇ w + ½ w × τ)
+    Gⱼ = (0,                      ċ × u + ½ J̇ w − ½ w × τ)
+    Pⱼ = (m u + w × c,            c × u + J w)
+
+with (u, w) = Sⱼ, (u', w') = Ṡⱼ, τ the angular part of hcⱼ and (m, c, J, ċ, J̇) composite.
+
+Arrangement for throughput (as in :mod:`urdfdyn.fast`):
+
+1. joint frames turned so that every axis is z: the joint motion turns two columns of the
+   root rotation in the pose recursion, the only step that runs joint by joint besides the
+   sums over parents;
+2. everything else on (component, joint, sample) arrays, one contiguous row per component,
+   so that each formula above is a few vector operations over all joints and samples;
+3. the pair products as B small (n × k)(k × n) matrix products, which leave the result
+   samples-first;
+4. chunks of ``CHUNK_ROWS // n`` samples whose arrays are allocated once per call and
+   reused.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from weakref import WeakKeyDictionary
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .kinematics import ancestry
+from .model import Model
+from .spatial import adjoint, pose
+
+Array = NDArray[np.float64]
+
+CHUNK_ROWS = 7168
+"""Joint-samples per chunk: a chunk holds ``CHUNK_ROWS // n`` samples, so that each component
+row has about this many entries whatever the robot; long enough to amortize each vector
+operation's call, short enough to stay in cache (measured: the Panda, n = 9, is fastest at
+512 to 1000 samples per chunk, Talos reduced, n = 32, at 128 to 216)."""
+
+
+@dataclass(frozen=True)
+class CoriolisConstants:
+    """Per-joint constants in the aligned joint frames C'ᵢ (Cᵢ turned so that the axis is z):
+    ``R_home`` (n, 3, 3), ``p_home`` (n, 3) the pose of C'ᵢ in C'_λ(i) at θ = 0; ``mass``
+    (n,), ``moment`` (n, 3) first moment m r, ``inertia_com`` (n, 3, 3) rotational inertia
+    about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless
+    body); ``revolute`` (n,), ``prismatic`` the indices of the prismatic joints,
+    ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,); ``lower_index`` the flat
+    indices of the entries (i, j) of an n × n matrix where j strictly carries i
+    (:func:`~urdfdyn.kinematics.ancestry`), ``unrelated_index`` those where neither carries
+    the other."""
+
+    R_home: Array
+    p_home: Array
+    mass: Array
+    moment: Array
+    inertia_com: Array
+    inverse_mass: Array
+    revolute: NDArray[np.bool_]
+    prismatic: NDArray[np.int64]
+    composite_mass: Array
+    parent: NDArray[np.int64]
+    lower_index: NDArray[np.int64]
+    unrelated_index: NDArray[np.int64]
+
+
+_CONSTANTS: WeakKeyDictionary[Model, CoriolisConstants] = WeakKeyDictionary()
+
+
+def _turn_z_to(a: Array) -> Array:
+    """A rotation R with R e_z = a (a unit)."""
+    other = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(other, a)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(a, x), a])
+
+
+def constants(model: Model) -> CoriolisConstants:
+    """The aligned constants of ``model`` (computed once per model, then cached)."""
+    if model in _CONSTANTS:
+        return _CONSTANTS[model]
+    n = model.n_joints
+    revolute = np.array([j.type != "prismatic" for j in model.joints], dtype=bool)
+    # The joint's axis a: ξ = (0, a) revolute, (a, 0) prismatic (through the frame origin).
+    axes = np.where(revolute[:, None], model.joint_twist[:, 3:], model.joint_twist[:, :3])
+    R = [_turn_z_to(a / np.linalg.norm(a)) for a in axes]
+    R_home, p_home = np.empty((n, 3, 3)), np.empty((n, 3))
+    mass, moment, inertia = np.empty(n), np.empty((n, 3)), np.empty((n, 3, 3))
+    inverse_mass = np.empty(n)
+    for i in range(n):
+        p = model.joint_parent[i]
+        R_parent = np.eye(3) if p < 0 else R[p]
+        # H = R_λᵀ g_{λ(i),i}(0) Rᵢ: home pose between the aligned frames.
+        H = pose(R_parent.T, np.zeros(3)) @ model.joint_home[i] @ pose(R[i], np.zeros(3))
+        R_home[i], p_home[i] = H[:3, :3], H[:3, 3]
+        # Inertia in C'ᵢ: Adᵀ_R Mᵢ Ad_R = [[m I, −ĉ], [ĉ, J]].
+        Ad_R = adjoint(pose(R[i], np.zeros(3)))
+        M = Ad_R.T @ model.body_inertia[i] @ Ad_R
+        mass[i] = M[0, 0]
+        moment[i] = (M[5, 1], M[3, 2], M[4, 0])
+        # Rotational inertia about the centre of mass: J − (|c|² I − c cᵀ)/m.
+        inverse_mass[i] = 1.0 / mass[i] if mass[i] > 0 else 0.0
+        c = moment[i]
+        inertia[i] = M[3:, 3:] - inverse_mass[i] * (c @ c * np.eye(3) - np.outer(c, c))
+    carries = ancestry(model)
+    composite_mass = carries.astype(float) @ mass  # Σ over the subtree of each joint
+    strict_below = (carries & ~np.eye(n, dtype=bool)).T
+    result = CoriolisConstants(
+        R_home,
+        p_home,
+        mass,
+        moment,
+        inertia,
+        inverse_mass,
+        revolute,
+        np.flatnonzero(~revolute),
+        composite_mass,
+        model.joint_parent,
+        np.flatnonzero(strict_below),
+        np.flatnonzero(~(carries | carries.T)),
+    )
+    _CONSTANTS[model] = result
+    return result
+
+
+def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
+    """C (N, nq, nq) for q, qd (N, nq), chunk by chunk; C_q = Sᵀ C_θ S with S the coupling
+    :attr:`~urdfdyn.model.Model.coordinate_matrix`."""
+    N, n, nq = q.shape[0], model.n_joints, model.nq
+    cc = constants(model)
+    coupling = model.coordinate_matrix
+    coupled = coupling.shape != (n, n) or not np.array_equal(coupling, np.eye(n))
+    C = np.empty((N, nq, nq))
+    scratch: dict[int, dict[str, Array]] = {}  # by chunk length
+    chunk = max(1, CHUNK_ROWS // max(n, 1))
+    for start in range(0, N, chunk):
+        rows = slice(start, min(start + chunk, N))
+        B = rows.stop - rows.start
+        if B not in scratch:
+            scratch[B] = _scratch(n, nq, B)
+        work = scratch[B]
+        theta = np.ascontiguousarray(model.joint_positions(q[rows]).T)
+        theta_d = np.ascontiguousarray(model.joint_rates(qd[rows]).T)
+        if coupled:
+            C_theta = _chunk(cc, theta, theta_d, work, work["C"])  # (B, n, n)
+            # Sᵀ C_θ S, as B small products
+            np.matmul(np.matmul(coupling.T, C_theta, out=work["left"]), coupling, out=C[rows])
+        else:
+            _chunk(cc, theta, theta_d, work, C[rows])
+    return C
+
+
+# Symmetric 3×3 matrices are stored by the rows xx, yy, zz, xy, xz, yz; ENTRY[a][b] is the row
+# of entry (a, b).
+SYM = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+ENTRY = ((0, 3, 4), (3, 1, 5), (4, 5, 2))
+
+# The arrays of one chunk, by name: joint-major ones for the pose recursion (Rj, pj and the
+# products d, T over joints), component-major ones after it (Tc is T transposed).
+_SHAPES = {
+    "Rj": ("n", 3, 3, "B"),
+    "pj": ("n", 3, "B"),
+    "d": ("n", 1, "3B"),
+    "T": ("n", 3, "3B"),
+    "R": (3, 3, "n", "B"),
+    "Tc": (3, 3, "n", "B"),
+    "p": (3, "n", "B"),
+    "S": (6, "n", "B"),
+    "V": (6, "n", "B"),
+    "Sd": (9, "n", "B"),
+    "Q": (21, "n", "B"),
+    "wJ": (3, 3, "n", "B"),
+    "F": (6, "n", "B"),
+    "PG": (9, "n", "B"),
+    "a3": (3, "n", "B"),
+    "half_Jd_w": (3, "n", "B"),
+    "half_w_tau": (3, "n", "B"),
+    "C": ("B", "n", "n"),
+    "lower": ("B", "n", "n"),
+    "left": ("B", "nq", "n"),
+}
+
+
+def _scratch(n: int, nq: int, B: int) -> dict[str, Array]:
+    """The arrays of one chunk, allocated once per call and reused from chunk to chunk, as
+    views of one block (fresh memory costs a page fault per page on first touch; one large
+    block freed at the end of a call is typically reused by the next call without faults)."""
+    size = {"n": n, "B": B, "3B": 3 * B, "nq": nq}
+    shapes = {k: tuple(size.get(x, x) for x in shape) for k, shape in _SHAPES.items()}
+    block = np.empty(sum(int(np.prod(shape)) for shape in shapes.values()))
+    views, at = {}, 0
+    for k, shape in shapes.items():
+        views[k] = block[at : at + int(np.prod(shape))].reshape(shape)
+        at += views[k].size
+    return views
+
+
+def _cross(a: Array, b: Array, out: Array) -> Array:
+    """out = a × b for (3, n, B) component rows."""
+    for k in range(3):
+        k1, k2 = (k + 1) % 3, (k + 2) % 3
+        np.multiply(a[k1], b[k2], out=out[k])
+        out[k] -= a[k2] * b[k1]
+    return out
+
+
+def _cross_add(a: Array, b: Array, out: Array) -> Array:
+    """out += a × b for (3, n, B) component rows."""
+    for k in range(3):
+        k1, k2 = (k + 1) % 3, (k + 2) % 3
+        out[k] += a[k1] * b[k2]
+        out[k] -= a[k2] * b[k1]
+    return out
+
+
+def _sym_matvec(J: Array, w: Array, out: Array) -> Array:
+    """out = J w for J (6, n, B) symmetric (rows SYM) and w (3, n, B)."""
+    for a in range(3):
+        e = ENTRY[a]
+        np.multiply(J[e[0]], w[0], out=out[a])
+        out[a] += J[e[1]] * w[1]
+        out[a] += J[e[2]] * w[2]
+    return out
+
+
+def _sym_matvec_add(J: Array, w: Array, out: Array) -> Array:
+    """out += J w for J (6, n, B) symmetric (rows SYM) and w (3, n, B)."""
+    for a in range(3):
+        e = ENTRY[a]
+        out[a] += J[e[0]] * w[0]
+        out[a] += J[e[1]] * w[1]
+        out[a] += J[e[2]] * w[2]
+    return out
+
+
+def _chunk(
+    cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, Array], out: Array
+) -> Array:
+    """C_θ (B, n, n) for theta, theta_d (n, B), written to ``out``; ``work`` holds the
+    intermediate arrays (see :func:`_scratch`). The
+    pose recursion runs joint by joint on (joint, component, sample) arrays; everything after
+    it on (component, joint, sample) arrays, one contiguous row per component. A rotation is
+    stored by its columns."""
+    n, B = theta.shape
+    c, s = np.cos(theta), np.sin(theta)
+    Rj, pj = work["Rj"], work["pj"]  # Rj[i, k] = Rᵢ e_k
+
+    # Poses g_{0i} = g_{0λ} H exp(e_z θ): columns R_λ R_H, then the joint turns columns 0, 1.
+    for i in range(n):
+        par = cc.parent[i]
+        if par < 0:
+            Rj[i] = cc.R_home[i].T[:, :, None]
+            pj[i] = cc.p_home[i][:, None]
+        else:
+            # (R_λ R_H) e_k = Σ_m R_H[m, k] R_λ e_m
+            np.matmul(cc.R_home[i].T, Rj[par].reshape(3, 3 * B), out=Rj[i].reshape(3, 3 * B))
+            np.matmul(cc.p_home[i], Rj[par].reshape(3, 3 * B), out=pj[i].reshape(3 * B))
+            pj[i] += pj[par]
+        if cc.revolute[i]:
+            x, y = Rj[i, 0], Rj[i, 1]
+            x_s = x * s[i]
+            x *= c[i]
+            x += y * s[i]
+            y *= c[i]
+            y -= x_s
+        else:
+            pj[i] += theta[i] * Rj[i, 2]
+    # R c' (the first moment about the joint origin) and T[l] = R J'_com e_l, as products
+    # over the joints, then every array component-major.
+    Rflat = Rj.reshape(n, 3, 3 * B)
+    np.matmul(cc.moment[:, None, :], Rflat, out=work["d"])
+    np.matmul(cc.inertia_com, Rflat, out=work["T"])
+    R, T, p = work["R"], work["Tc"], work["p"]  # R[k, a] = (Rᵢ e_k)_a
+    np.copyto(R, Rj.transpose(1, 2, 0, 3))
+    np.copyto(T, work["T"].reshape(n, 3, 3, B).transpose(1, 2, 0, 3))
+    np.copyto(p, pj.transpose(1, 0, 2))
+    d = work["d"].reshape(n, 3, B).transpose(1, 0, 2)
+    axis = R[2]
+    m = cc.mass[:, None]
+
+    # Joint twists Sᵢ = (u, w): revolute (p × a, a), prismatic (a, 0).
+    S = work["S"]
+    u, w = S[:3], S[3:]
+    _cross(p, axis, out=u)
+    w[...] = axis
+    if cc.prismatic.size:
+        u[:, cc.prismatic] = axis[:, cc.prismatic]
+        w[:, cc.prismatic] = 0.0
+
+    # Body twists V_i = V_λ + Sᵢ θ̇ᵢ (V₀ = 0).
+    V = work["V"]
+    np.multiply(S, theta_d, out=V)
+    for i in range(n):
+        par = cc.parent[i]
+        if par >= 0:
+            V[:, i] += V[:, par]
+    v, omega = V[:3], V[3:]
+
+    # Ṡᵢ = [Vᵢ, Sᵢ] = (ω × u + v × w, ω × w); with wᵢ beside it for the pair products.
+    Sd = work["Sd"]
+    ud, wd = Sd[:3], Sd[3:6]
+    _cross(omega, u, out=ud)
+    _cross_add(v, w, out=ud)
+    _cross(omega, w, out=wd)
+    Sd[6:] = w
+
+    # Body inertias in the root frame, stored with their motion in Q (21, n, B) as
+    # c (0:3), J (3:9), ċ (9:12), J̇ (12:18), τ (18:21).
+    Q = work["Q"]
+    # c = m p + R c' (first moment about the root origin)
+    moment = Q[0:3]
+    np.multiply(m, p, out=moment)
+    moment += d
+    # J = R J'_com Rᵀ + (|c|² I − c cᵀ)/m.
+    J = Q[3:9]
+    com = np.multiply(moment, cc.inverse_mass[:, None], out=work["a3"])
+    cc2 = com[0] * moment[0]
+    cc2 += com[1] * moment[1]
+    cc2 += com[2] * moment[2]
+    for row, (a, b) in enumerate(SYM):
+        np.multiply(T[0, a], R[0, b], out=J[row])
+        J[row] += T[1, a] * R[1, b]
+        J[row] += T[2, a] * R[2, b]
+        J[row] -= com[a] * moment[b]
+        if a == b:
+            J[row] += cc2
+
+    # Their motion: ċ = m v + ω × c (the linear momentum), J̇ = ω̂J − Jω̂ + 2(c·v)I − v cᵀ − c vᵀ,
+    # and the angular momentum τ = c × v + J ω.
+    moment_d = Q[9:12]
+    _cross(omega, moment, out=moment_d)
+    moment_d += m * v
+    wJ = work["wJ"]  # wJ[a, b] = (ω̂J)_ab = ω_{a+1} J_{a+2,b} − ω_{a+2} J_{a+1,b}
+    for a in range(3):
+        a1, a2 = (a + 1) % 3, (a + 2) % 3
+        for b in range(3):
+            np.multiply(omega[a1], J[ENTRY[a2][b]], out=wJ[a, b])
+            wJ[a, b] -= omega[a2] * J[ENTRY[a1][b]]
+    Jd = Q[12:18]
+    cv2 = moment[0] * v[0]
+    cv2 += moment[1] * v[1]
+    cv2 += moment[2] * v[2]
+    cv2 *= 2.0
+    for row, (a, b) in enumerate(SYM):
+        np.add(wJ[a, b], wJ[b, a], out=Jd[row])
+        Jd[row] -= v[a] * moment[b]
+        Jd[row] -= moment[a] * v[b]
+        if a == b:
+            Jd[row] += cv2
+    tau = Q[18:21]
+    _cross(moment, v, out=tau)
+    _sym_matvec_add(J, omega, out=tau)
+
+    # Composites from the leaves inward: (c, J, ċ, J̇, τ) summed over each subtree.
+    for i in reversed(range(n)):
+        par = cc.parent[i]
+        if par >= 0:
+            Q[:, par] += Q[:, i]
+    mc = cc.composite_mass[:, None]
+
+    # Fⱼ = Icⱼ Ṡⱼ + Bcⱼ Sⱼ, Gⱼ = Bcⱼᵀ Sⱼ (angular part; linear part 0), Pⱼ = Icⱼ Sⱼ.
+    half_Jd_w = _sym_matvec(Jd, w, out=work["half_Jd_w"])
+    half_Jd_w *= 0.5
+    half_w_tau = _cross(w, tau, out=work["half_w_tau"])
+    half_w_tau *= 0.5
+    F = work["F"]
+    np.multiply(mc, ud, out=F[:3])
+    _cross_add(wd, moment, out=F[:3])
+    _cross_add(w, moment_d, out=F[:3])
+    np.add(half_Jd_w, half_w_tau, out=F[3:])
+    _cross_add(moment, ud, out=F[3:])
+    _sym_matvec_add(J, wd, out=F[3:])
+    PG = work["PG"]
+    np.multiply(mc, u, out=PG[:3])
+    _cross_add(w, moment, out=PG[:3])
+    _sym_matvec(J, w, out=PG[3:6])
+    _cross_add(moment, u, out=PG[3:6])
+    np.subtract(half_Jd_w, half_w_tau, out=PG[6:])
+    _cross_add(moment_d, u, out=PG[6:])
+
+    # Pairs, i carrying j: C_ij = Sᵢ·Fⱼ and C_ji = (Pⱼ, Gⱼ)·(Ṡᵢ, wᵢ); zero between branches.
+    # As B products of (n × k)(k × n) matrices, which leave the samples first.
+    C = np.matmul(S.transpose(2, 1, 0), F.transpose(2, 0, 1), out=out)
+    lower = np.matmul(PG.transpose(2, 1, 0), Sd.transpose(2, 0, 1), out=work["lower"])
+    # Entries taken from the lower products, then zeros between branches, by flat index.
+    C_flat = C.reshape(B, n * n)
+    C_flat[:, cc.lower_index] = lower.reshape(B, n * n)[:, cc.lower_index]
+    if cc.unrelated_index.size:
+        C_flat[:, cc.unrelated_index] = 0.0
+    return C
