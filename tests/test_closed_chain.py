@@ -5,7 +5,6 @@ CLI's --constraints, and the examples."""
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -556,19 +555,6 @@ def test_cli_errors(tmp_path):
                      ROBOTS / "parallel_3x2.json", "-o", out, "--chunk-rows", "16")
     assert rc == 2 and not out.exists() and err.count("\n") == 1
     assert err.startswith(f"urdfdyn: error: {traj}: line 42: "), err
-
-
-# --- Examples ----------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("name", ["four_bar", "parallel_3x2"])
-def test_examples_run(name):
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    proc = subprocess.run([sys.executable, str(ROOT / "examples" / f"{name}.py")],
-                          capture_output=True, timeout=120, env=env, cwd=ROOT)
-    assert proc.returncode == 0, proc.stderr.decode()
-    text = proc.stdout.decode()
-    assert "closure residual" in text and "max |qdd - prescribed|" in text
 
 
 def test_parallel_minimum_norm_against_the_full_system(parallel, parallel_solution):

@@ -13,6 +13,8 @@ SCRIPTS = {
     "planar_pendulum.py": ([], "max |λ − closed form|"),
     "spherical_pendulum.py": ([], "lambda vs (m/l^2)(g.x + |x'|^2)"),
     "rolling_disk.py": ([], "not involutive"),
+    "four_bar.py": ([], "max |qdd - prescribed|"),
+    "parallel_3x2.py": ([], "max |qdd - prescribed|"),
     # headless: the PNG needs matplotlib (the bench extra); the test must not
     "hybrid_force_control.py": (["--no-plot"], "force error"),
 }
