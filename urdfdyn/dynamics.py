@@ -146,32 +146,70 @@ def forward_dynamics(
     gravity: ArrayLike = GRAVITY,
     tool_wrenches: Mapping[str, ArrayLike] | None = None,
 ) -> Array:
-    """qdd (..., nq) solving M(q) qdd = tau − C(q, qd) qd − N(q) (− J_tᵀ F_t), by Cholesky."""
-    from .lagrangian import mass_matrix
+    """qdd (..., nq) solving M(q) qdd = tau − C(q, qd) qd − N(q) (− J_tᵀ F_t), by Cholesky.
+
+    The bias is inverse dynamics at qdd = 0; M and its factorization come from the
+    composite-rigid-body algorithm chunk by chunk (:mod:`urdfdyn.fast_crba`). Raises
+    :class:`~urdfdyn.errors.SingularMassMatrixError` when M is not positive definite."""
+    from .fast_crba import forward_dynamics_aligned
 
     q, qd, tau = batch_states(model, q=q, qd=qd, tau=tau)
     bias = inverse_dynamics(
         model, q, qd, np.zeros_like(q), gravity=gravity, tool_wrenches=tool_wrenches
     )
-    M = mass_matrix(model, q)
+    shape = q.shape
+    n_samples = int(np.prod(shape[:-1], dtype=np.int64))
+    qdd = forward_dynamics_aligned(
+        model, np.reshape(q, (n_samples, model.nq)), np.reshape(tau - bias, (n_samples, model.nq))
+    )
+    if qdd is None:
+        from .lagrangian import mass_matrix
+
+        raise _singular(model, mass_matrix(model, q))
+    return qdd.reshape(shape)
+
+
+def _forward_dynamics_reference(
+    model: Model,
+    q: ArrayLike,
+    qd: ArrayLike,
+    tau: ArrayLike,
+    gravity: ArrayLike = GRAVITY,
+    tool_wrenches: Mapping[str, ArrayLike] | None = None,
+) -> Array:
+    """:func:`forward_dynamics` with the root-frame Property-2 mass matrix and
+    ``np.linalg.cholesky`` (the reference for the throughput path)."""
+    from .lagrangian import _mass_matrix_property2
+
+    q, qd, tau = batch_states(model, q=q, qd=qd, tau=tau)
+    bias = inverse_dynamics(
+        model, q, qd, np.zeros_like(q), gravity=gravity, tool_wrenches=tool_wrenches
+    )
+    M = _mass_matrix_property2(model, q)
     try:
         L = np.linalg.cholesky(M)
     except np.linalg.LinAlgError:
-        massless = [
-            n
-            for n, d in zip(
-                model.joint_names,
-                np.min(np.diagonal(M, 0, -2, -1).reshape(-1, model.nq), axis=0),
-                strict=True,
-            )
-            if d <= 0.0
-        ]
-        raise SingularMassMatrixError(
-            f"model '{model.name}': the mass matrix is not positive definite, forward dynamics "
-            f"is undefined (joints moving no mass: {', '.join(massless[:6]) or 'none'}"
-            f"{', ...' if len(massless) > 6 else ''})"
-        ) from None
+        raise _singular(model, M) from None
     return cholesky_solve(L, tau - bias)
+
+
+def _singular(model: Model, M: Array) -> SingularMassMatrixError:
+    """The error for a mass matrix M (..., nq, nq) that is not positive definite, naming the
+    joints whose diagonal entry is not positive at some sample."""
+    massless = [
+        n
+        for n, d in zip(
+            model.joint_names,
+            np.min(np.diagonal(M, 0, -2, -1).reshape(-1, model.nq), axis=0),
+            strict=True,
+        )
+        if d <= 0.0
+    ]
+    return SingularMassMatrixError(
+        f"model '{model.name}': the mass matrix is not positive definite, forward dynamics "
+        f"is undefined (joints moving no mass: {', '.join(massless[:6]) or 'none'}"
+        f"{', ...' if len(massless) > 6 else ''})"
+    )
 
 
 def cholesky_solve(L: Array, b: Array) -> Array:

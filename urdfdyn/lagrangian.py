@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .dynamics import GRAVITY, batch_states
+from .fast_crba import mass_matrix_aligned
 from .kinematics import ancestry, forward_pass, joint_poses, spatial_joint_twists
 from .model import Model
 from .spatial import adjoint, bracket, inverse
@@ -47,7 +48,21 @@ def _spatial_terms(model: Model, q: Array) -> tuple[Array, Array]:
 
 def mass_matrix(model: Model, q: ArrayLike) -> Array:
     """M(q) (..., nq, nq), symmetric positive definite, by Property 2 with composite
-    inertias: O(n²) per sample, zero blocks between branches of the tree."""
+    inertias: O(n²) per sample, zero blocks between branches of the tree.
+
+    Computed by the composite-rigid-body algorithm in the aligned joint frames, chunk by
+    chunk (:mod:`urdfdyn.fast_crba`); :func:`_mass_matrix_property2` is the same quantity
+    in the root frame, kept as the reference."""
+    (q,) = batch_states(model, q=q)
+    shape = q.shape
+    n_samples = int(np.prod(shape[:-1], dtype=np.int64))
+    M = mass_matrix_aligned(model, np.reshape(q, (n_samples, model.nq)))
+    return M.reshape(*shape, model.nq)
+
+
+def _mass_matrix_property2(model: Model, q: ArrayLike) -> Array:
+    """M(q) (..., nq, nq) by Property 2 in the root frame, U_ij = Sᵢᵀ Ic_j S_j (the
+    reference for :func:`mass_matrix`)."""
     (q,) = batch_states(model, q=q)
     S, Ic = _spatial_terms(model, q)
     carries = ancestry(model)
