@@ -40,34 +40,84 @@ from .model import Model
 Array = NDArray[np.float64]
 
 CHUNK = 1024
-"""Samples per chunk (the (n, n, CHUNK) block of M and the (6, n, CHUNK) columns stay in
-cache)."""
+"""Samples per chunk: the working set stays in cache, and every matrix product (at most
+10 × 25 × CHUNK multiply-adds) stays below OpenBLAS's threading threshold (2.6e5)."""
 
 _PAD = 8
 """Extra samples per row of the chunk buffers: a row length that is not a power of two keeps
 the transposed copy to (B, nq, nq) from hitting one cache set."""
 
 # Rows of the 10 inertia parameters. The pairs (HX, HY) and (IXZ, IYZ) turn like vectors
-# under Rz; they sit 3 rows apart so that p[1:5:3] / p[2:6:3] view both pairs at once.
-M_, HX, HY, HZ, IXZ, IYZ, IXX, IYY, IXY, IZZ = range(10)
+# under Rz, (IXX, IYY, IXY) with the double angle; M_, HZ, IZZ stay.
+HX, HY, IXZ, IYZ, IXX, IYY, IXY, M_, HZ, IZZ = range(10)
+
+# Rows of a wrench (f, τ) in the CRBA: the components that Rz turns first.
+FX, FY, TX, TY, FZ, TZ = range(6)
+_WRENCH_ORDER = [0, 1, 3, 4, 2, 5]
+"""_WRENCH_ORDER[k]: the row of the usual (f, τ) order that is row k here."""
+
+# A turn by Rz(θ) is linear in the extended rows Y = (p, c p[0:4], s p[0:4], c2 p[4:7],
+# s2 p[4:7]) (24 rows; c2, s2 = cos 2θ, sin 2θ): Rz·p = _TURN_INERTIA @ Y.
+_TURN_INERTIA = np.zeros((10, 24))
+for _x, _y in ((HX, HY), (IXZ, IYZ)):
+    # x' = c x − s y, y' = s x + c y
+    _TURN_INERTIA[_x, 10 + _x], _TURN_INERTIA[_x, 14 + _y] = 1.0, -1.0
+    _TURN_INERTIA[_y, 14 + _x], _TURN_INERTIA[_y, 10 + _y] = 1.0, 1.0
+# a = (Ixx + Iyy)/2 stays, (d, Ixy) = ((Ixx − Iyy)/2, Ixy) turns by 2θ.
+for _row, _sign in ((IXX, 1.0), (IYY, -1.0)):
+    _TURN_INERTIA[_row, [IXX, IYY]] = 0.5
+    _TURN_INERTIA[_row, [18 + 0, 18 + 1]] = 0.5 * _sign, -0.5 * _sign
+    _TURN_INERTIA[_row, 21 + 2] = -_sign
+_TURN_INERTIA[IXY, [21 + 0, 21 + 1]] = 0.5, -0.5
+_TURN_INERTIA[IXY, 18 + 2] = 1.0
+for _row in (M_, HZ, IZZ):
+    _TURN_INERTIA[_row, _row] = 1.0
+_TURN_INERTIA_24 = np.zeros((24, 24))
+_TURN_INERTIA_24[:10] = _TURN_INERTIA
+
+# Wrenches likewise with Y = (F, c F[0:4], s F[0:4]) (14 rows): Rz·F = _TURN_WRENCH @ Y; a
+# slide Tz(d) (τ ← τ + d e_z × f) with Y = (F, d F[0:4], 0): _SLIDE_WRENCH @ Y.
+_TURN_WRENCH = np.zeros((6, 14))
+for _x, _y in ((FX, FY), (TX, TY)):
+    _TURN_WRENCH[_x, 6 + _x], _TURN_WRENCH[_x, 10 + _y] = 1.0, -1.0
+    _TURN_WRENCH[_y, 10 + _x], _TURN_WRENCH[_y, 6 + _y] = 1.0, 1.0
+_TURN_WRENCH[[FZ, TZ], [FZ, TZ]] = 1.0
+_SLIDE_WRENCH = np.zeros((6, 14))
+_SLIDE_WRENCH[range(6), range(6)] = 1.0
+_SLIDE_WRENCH[TX, 6 + FY], _SLIDE_WRENCH[TY, 6 + FX] = -1.0, 1.0
+
+# Fᵢ = Icᵢ ξᵢ from the parameters: (e_z × h, I_O e_z) = (−hy, hx, Ixz, Iyz, 0, Izz) for a
+# turn about z, (m e_z, h × e_z) = (0, 0, hy, −hx, m, 0) for a slide along z.
+_F_TURN = np.zeros((6, 10))
+_F_TURN[[FX, FY, TX, TY, TZ], [HY, HX, IXZ, IYZ, IZZ]] = -1.0, 1.0, 1.0, 1.0, 1.0
+_F_SLIDE = np.zeros((6, 10))
+_F_SLIDE[[TX, TY, FZ], [HY, HX, M_]] = 1.0, -1.0, 1.0
 
 
 @dataclass(frozen=True)
 class CrbaModel:
     """Constants of the aligned CRBA (n moving joints, nq coordinates).
 
-    ``inertia`` (n, 10): body inertia parameters in the aligned frames; ``P`` (n, 10, 10):
-    the congruence by Ad_{H⁻¹} on the parameters; ``XT`` (n, 6, 6): Ad_{H⁻¹}ᵀ on wrenches;
-    ``revolute`` (n,); ``parent`` (n,); ``end`` (n,): the subtree of i is i..end[i]−1;
-    ``primary`` (nq,): the joint of each coordinate; ``mimic`` (joint, coordinate's joint,
+    ``inertia`` (n, 10): body inertia parameters in the aligned frames. ``W_inertia``
+    (n, 10, 25): Ic_λ(i) (+)= W_inertia[i] @ Y, Y the 25 extended rows of Icᵢ (p, the turn
+    products, 1): the congruence by Ad_{H⁻¹} after the joint's turn (for a slide, after the
+    elementwise slide, on p only), plus the parent's own body inertia in the constant column
+    when i is the first child processed (``first``). ``W_wrench`` (n, 6, 14): Ad_{H⁻¹}ᵀ
+    after the turn or slide, on the extended wrench rows. ``F_of_p`` (n, 6, 10): Fᵢ = Icᵢ ξᵢ.
+    ``revolute``, ``parent``, ``end`` (the subtree of i is i..end[i]−1), ``depth`` (n,);
+    ``primary`` (nq,): the joint of each coordinate; ``mimic``: (joint, coordinate's joint,
     multiplier) of every coupled mimic joint."""
 
     inertia: Array
-    P: Array
-    XT: Array
+    W_inertia: Array
+    W_wrench: Array
+    F_of_p: Array
     revolute: NDArray[np.bool_]
     parent: NDArray[np.int64]
     end: NDArray[np.int64]
+    depth: NDArray[np.int64]
+    first: NDArray[np.bool_]
+    leaf: NDArray[np.bool_]
     primary: NDArray[np.int64]
     mimic: tuple[tuple[int, int, float], ...]
 
@@ -87,9 +137,7 @@ def inertia_parameters(M: Array) -> Array:
 def spatial_inertia_of(p: Array) -> Array:
     """M (6, 6) = [[m I, −ĥ], [ĥ, I_O]] of the parameters p (10,)."""
     h_hat = np.array([[0.0, -p[HZ], p[HY]], [p[HZ], 0.0, -p[HX]], [-p[HY], p[HX], 0.0]])
-    I_O = np.array(
-        [[p[IXX], p[IXY], p[IXZ]], [p[IXY], p[IYY], p[IYZ]], [p[IXZ], p[IYZ], p[IZZ]]]
-    )
+    I_O = np.array([[p[IXX], p[IXY], p[IXZ]], [p[IXY], p[IYY], p[IYZ]], [p[IXZ], p[IYZ], p[IZZ]]])
     return np.block([[p[M_] * np.eye(3), -h_hat], [h_hat, I_O]])
 
 
@@ -129,13 +177,43 @@ def crba_model(model: Model) -> CrbaModel:
         (int(j), int(primary[coordinate[j]]), float(model.joint_multiplier[j]))
         for j in np.flatnonzero(~own)
     )
+    # Ad_{H⁻¹}ᵀ on wrenches, in the row order of the CRBA, after the joint's own motion.
+    XT = np.swapaxes(am.X, -1, -2)[:, _WRENCH_ORDER][:, :, _WRENCH_ORDER]
+    revolute = np.asarray(am.revolute, dtype=bool).reshape(n)
+    W_wrench = XT @ np.where(revolute[:, None, None], _TURN_WRENCH, _SLIDE_WRENCH)
+    # The joint's own motion on the extended rows: the turn (Y rows 10..23) or, for a slide,
+    # the parameters as they are (the slide is applied to them elementwise before).
+    motion = np.zeros((n, 25, 25))
+    motion[:, :24, :24] = np.where(revolute[:, None, None], _TURN_INERTIA_24, 0.0)
+    motion[~revolute, :10, :10] = np.eye(10)
+    motion[:, 24, 24] = 1.0
+    parent = am.parent
+    # The first child processed (the last in index order) writes Ic_λ with the parent's own
+    # body inertia (constant column), the others add to it.
+    first = np.zeros(n, dtype=bool)
+    seen: set[int] = set()
+    for i in reversed(range(n)):
+        if parent[i] >= 0 and parent[i] not in seen:
+            first[i] = True
+            seen.add(int(parent[i]))
+    P25 = np.zeros((n, 10, 25))
+    P25[:, :, :10] = P
+    for i in np.flatnonzero(first):
+        P25[i, :, 24] = inertia[parent[i]]
+    depth = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        depth[i] = 0 if parent[i] < 0 else depth[parent[i]] + 1
     result = CrbaModel(
         inertia=inertia,
-        P=P,
-        XT=np.ascontiguousarray(np.swapaxes(am.X, -1, -2)),
-        revolute=am.revolute,
-        parent=am.parent,
+        W_inertia=(P25 @ motion[:, :, :]),
+        W_wrench=W_wrench,
+        F_of_p=np.where(revolute[:, None, None], _F_TURN, _F_SLIDE),
+        revolute=revolute,
+        parent=parent,
         end=end,
+        depth=depth,
+        first=first,
+        leaf=np.array([i not in seen for i in range(n)], dtype=bool),
         primary=primary,
         mimic=mimic,
     )
@@ -199,60 +277,76 @@ def joint_mass_matrix(K: CrbaModel, theta: Array, M: Array) -> Array:
     """Fill M (n, n, B) (zero off the tree) with M_θ at the joint positions theta (n, B), by
     the CRBA in the aligned frames; returns M."""
     n, B = theta.shape
-    c, s = np.cos(theta), np.sin(theta)
-    # Double-angle terms for the rotational inertia: cos 2θ, sin 2θ.
-    c2, s2 = c * c - s * s, 2.0 * c * s
-    # Ic[i] (10, B): composite inertia parameters, starting from each body's own.
-    Ic = np.empty((n, 10, B))
-    Ic[...] = K.inertia[:, :, None]
-    # F[:, j] (6, B): Fⱼ = Icⱼ ξⱼ, expressed in the frame of the joint being processed.
-    F = np.empty((6, n, B))
-    moved = np.empty((10, B))
+    # cos θ, sin θ, and cos 2θ, sin 2θ for the rotational inertias.
+    trig = _rows((2, 2, n), B)
+    np.cos(theta, out=trig[0, 0])
+    np.sin(theta, out=trig[0, 1])
+    np.subtract(trig[0, 0] ** 2, trig[0, 1] ** 2, out=trig[1, 0])
+    np.multiply(2.0 * trig[0, 0], trig[0, 1], out=trig[1, 1])
+    # Ic[i] (25, B): extended rows of the composite inertia: parameters (0..9), turn products
+    # (10..23), 1 (24). Leaves start from their own body; parents are written by a child.
+    Ic = _rows((n, 25), B)
+    Ic[:, 24] = 1.0
+    Ic[K.leaf, :10] = K.inertia[K.leaf, :, None]
+    # F[d % 2][:, j] (14, B): Fⱼ = Icⱼ ξⱼ (rows 0..5) in the frame of the joint being processed
+    # (at depth d), and the turn products (6..13); the parent's frame is the other buffer.
+    F = _rows((2, 14), n * B).reshape(2, 14, n, B)
     for i in reversed(range(n)):
-        p, e, k = K.parent[i], K.end[i], i + 1
-        Ici = Ic[i]
-        # Fᵢ = Icᵢ ξᵢ: (e_z × h, I_O e_z) for rotation about z, (m e_z, h × e_z) for sliding.
-        if K.revolute[i]:
-            F[0, i], F[1, i], F[2, i] = -Ici[HY], Ici[HX], 0.0
-            F[3, i], F[4, i], F[5, i] = Ici[IXZ], Ici[IYZ], Ici[IZZ]
-        else:
-            F[0, i], F[1, i], F[2, i] = 0.0, 0.0, Ici[M_]
-            F[3, i], F[4, i], F[5, i] = Ici[HY], -Ici[HX], 0.0
-        # M_ij = ξᵢᵀ F_j for j in the subtree of i (F_j now in the frame of i).
-        row = F[5 if K.revolute[i] else 2, i:e]
+        p, e = K.parent[i], K.end[i]
+        Ici, Fd = Ic[i], F[K.depth[i] % 2]
+        # Fᵢ = Icᵢ ξᵢ, a column of Icᵢ.
+        np.matmul(K.F_of_p[i], Ici[:10], out=Fd[:6, i])
+        # M_ij = ξᵢᵀ F_j for j in the subtree of i (every F_j now in the frame of i).
+        row = Fd[TZ if K.revolute[i] else FZ, i:e]
         M[i, i:e] = row
-        M[k:e, i] = row[1:]
+        M[i + 1 : e, i] = row[1:]
         if p < 0:
             continue
         # The subtree's columns to the parent frame: F ← Ad_{H⁻¹}ᵀ Adᵀ_{exp(ξθ)⁻¹} F.
-        Fs = F[:, i:e]
+        Fs = Fd[:, i:e]
         if K.revolute[i]:
-            _rotate(Fs[0:4:3], Fs[1:5:3], c[i], s[i])
+            cs = trig[0, :, i, None, None, :]
+            np.multiply(Fs[None, :4], cs, out=Fs[6:14].reshape(2, 4, e - i, B))
         else:
-            # m ← m + (d e_z) × f
-            Fs[3] -= theta[i] * Fs[1]
-            Fs[4] += theta[i] * Fs[0]
-        Fs.reshape(6, -1)[...] = K.XT[i] @ Fs.reshape(6, -1)
-        # Ic_λ += P_i · (joint motion of Icᵢ).
+            np.multiply(Fs[:4], theta[i], out=Fs[6:10])
+            Fs[10:14] = 0.0
+        # One (6, 14) @ (14, B) product per column, batched in one call: each stays below
+        # OpenBLAS's threading threshold (threads only contend on a loaded machine).
+        np.matmul(
+            K.W_wrench[i],
+            Fs.transpose(1, 0, 2),
+            out=F[1 - K.depth[i] % 2][:6, i:e].transpose(1, 0, 2),
+        )
+        # Ic_λ (+)= P_i · (joint motion of Icᵢ).
         if K.revolute[i]:
-            _rotate_inertia(Ici, c[i], s[i], c2[i], s2[i])
+            np.multiply(Ici[None, 0:4], trig[0, :, i, None, :], out=Ici[10:18].reshape(2, 4, B))
+            np.multiply(Ici[None, 4:7], trig[1, :, i, None, :], out=Ici[18:24].reshape(2, 3, B))
         else:
             _translate_inertia(Ici, theta[i])
-        np.matmul(K.P[i], Ici, out=moved)
-        Ic[p] += moved
+            Ici[10:24] = 0.0
+        if K.first[i]:
+            np.matmul(K.W_inertia[i], Ici, out=Ic[p, :10])
+        else:
+            Ic[p, :10] += K.W_inertia[i] @ Ici
     return M
 
 
 def coordinate_mass_matrix(K: CrbaModel, M: Array) -> Array:
-    """M_q = Sᵀ M_θ S (nq, nq, B) from M_θ (n, n, B) (merged in place, then the coordinates'
-    rows and columns; M itself when there are no coupled mimic joints)."""
+    """M_q = Sᵀ M_θ S (nq, nq, B) from M_θ (n, n, B): each coupled mimic joint's row, then
+    column, added (× multiplier) to its coordinate's; M itself (not a copy) when there are
+    none. M is left as it is."""
     if not K.mimic:
         return M
+    # Sᵀ M: the coordinates' rows, with the mimic joints' rows merged in.
+    rows = M[K.primary]
+    index = {int(j): a for a, j in enumerate(K.primary)}
     for j, a, multiplier in K.mimic:
-        M[a] += multiplier * M[j]
+        rows[index[a]] += multiplier * M[j]
+    # (Sᵀ M) S: the same for the columns.
+    Mq = rows[:, K.primary]
     for j, a, multiplier in K.mimic:
-        M[:, a] += multiplier * M[:, j]
-    return M[np.ix_(K.primary, K.primary)]
+        Mq[:, index[a]] += multiplier * rows[:, j]
+    return Mq
 
 
 def cholesky_solve_rows(A: Array, b: Array) -> Array | None:
@@ -284,27 +378,10 @@ def cholesky_solve_rows(A: Array, b: Array) -> Array | None:
     return x
 
 
-def _rotate(x: Array, y: Array, c: Array, s: Array) -> None:
-    """(x, y) ← Rz(θ) (x, y) in place, for rows x, y of any shape ending in B."""
-    x0 = x.copy()
-    x *= c
-    x -= s * y
-    y *= c
-    y += s * x0
-
-
-def _rotate_inertia(p: Array, c: Array, s: Array, c2: Array, s2: Array) -> None:
-    """p ← parameters of the inertia turned by Rz(θ), in place: h ← Rz h, I_O ← Rz I_O Rzᵀ."""
-    # h and (Ixz, Iyz) turn like vectors; m, hz, Izz stay.
-    _rotate(p[HX:IXZ + 1:3], p[HY:IYZ + 1:3], c, s)
-    # With a = (Ixx + Iyy)/2, d = (Ixx − Iyy)/2: (d, Ixy) turns by 2θ, a stays.
-    a = 0.5 * (p[IXX] + p[IYY])
-    d = 0.5 * (p[IXX] - p[IYY])
-    d_new = c2 * d - s2 * p[IXY]
-    p[IXY] *= c2
-    p[IXY] += s2 * d
-    np.add(a, d_new, out=p[IXX])
-    np.subtract(a, d_new, out=p[IYY])
+def _rows(shape: tuple[int, ...], B: int) -> Array:
+    """An uninitialized (*shape, B) array whose rows are padded to B + _PAD (a row stride
+    that is not a power of two spreads the rows over the cache sets)."""
+    return np.empty((*shape, B + _PAD))[..., :B]
 
 
 def _translate_inertia(p: Array, d: Array) -> None:

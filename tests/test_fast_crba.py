@@ -1,0 +1,209 @@
+"""The aligned CRBA (urdfdyn.fast_crba) against the root-frame Property 2 and the Cholesky
+forward dynamics it replaces (kept as lagrangian._mass_matrix_property2 and
+dynamics._forward_dynamics_reference)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from notes_robots import ROBOTS_DIR
+from robotdata import example_robot_urdfs
+
+import urdfdyn
+from urdfdyn import dynamics, fast_crba, lagrangian
+from urdfdyn.compare import random_states
+from urdfdyn.kinematics import ancestry
+from urdfdyn.spatial import adjoint, pose
+
+TOLERANCE = 1e-12
+NOTES_ROBOTS = ["pendulum", "planar_2dof", "elbow_3dof", "spherical_pendulum"]
+
+
+def _loadable():
+    models = []
+    for path in example_robot_urdfs():
+        for mimic in (True, False):
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", urdfdyn.UrdfWarning)
+                    model = urdfdyn.load(path, mimic=mimic)
+            except urdfdyn.UrdfError:
+                continue  # the refused URDFs are asserted in test_pinocchio_oracle
+            if mimic or any(j.mimic is not None for j in model.joints):
+                tag = "coupled" if mimic else "independent"
+                name = f"{path.parent.parent.name}/{path.name}-{tag}"
+                models.append(pytest.param(model, id=name))
+    for name in NOTES_ROBOTS:
+        models.append(pytest.param(urdfdyn.load(ROBOTS_DIR / f"{name}.urdf"), id=name))
+    return models
+
+
+MODELS = _loadable()
+
+
+def _relative_error(ours, reference):
+    """max |ours − ref| over the scale of the quantity (its largest entry, at least 1)."""
+    if ours.size == 0:
+        return 0.0
+    scale = max(1.0, float(np.max(np.abs(reference))))
+    return float(np.max(np.abs(ours - reference))) / scale
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_mass_matrix_equals_property2(model, monkeypatch):
+    # A chunk size that does not divide N exercises the chunk boundaries.
+    monkeypatch.setattr(fast_crba, "CHUNK", 7)
+    q, _, _ = random_states(model, 30, seed=11)
+    reference = lagrangian._mass_matrix_property2(model, q)
+    M = lagrangian.mass_matrix(model, q)
+    assert M.shape == (30, model.nq, model.nq), f"{model.name}: mass matrix shape {M.shape}"
+    err = _relative_error(M, reference)
+    assert err <= TOLERANCE, f"{model.name}: aligned CRBA mass matrix differs by {err:.2e}"
+    assert np.array_equal(M, np.swapaxes(M, -1, -2)), f"{model.name}: M not symmetric"
+    # Exact zeros between the branches of the tree (in joint space; coordinates merge).
+    carries = ancestry(model)
+    if not any(j.coordinate < 0 for j in model.joints):
+        between = ~(carries | carries.T)
+        assert np.all(M[:, between] == 0.0), f"{model.name}: M nonzero between branches"
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_forward_dynamics_equals_cholesky_reference(model, monkeypatch):
+    monkeypatch.setattr(fast_crba, "CHUNK", 7)
+    q, qd, tau = random_states(model, 30, seed=12)
+    try:
+        reference = dynamics._forward_dynamics_reference(model, q, qd, tau)
+    except urdfdyn.SingularMassMatrixError as e:
+        with pytest.raises(urdfdyn.SingularMassMatrixError) as info:
+            urdfdyn.forward_dynamics(model, q, qd, tau)
+        assert str(info.value) == str(e), "forward dynamics: singular-M message changed"
+        return
+    qdd = urdfdyn.forward_dynamics(model, q, qd, tau)
+    assert qdd.shape == q.shape, f"{model.name}: qdd shape {qdd.shape}"
+    # Two backward-stable solves differ by up to ~ cond(M) · eps relative to qdd: 1e-10,
+    # or 1e-15 · cond(M) for the few robots with cond(M) > 1e5 (icub: 4e11).
+    M = lagrangian._mass_matrix_property2(model, q)
+    cond = float(np.max(np.linalg.cond(M))) if model.nq else 1.0
+    err = _relative_error(qdd, reference)
+    assert err <= max(1e-10, 1e-15 * cond), (
+        f"{model.name}: forward dynamics differs by {err:.2e} (cond M {cond:.1e})"
+    )
+
+
+def _model(erd_dir, relative, mimic=True):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", urdfdyn.UrdfWarning)
+        return urdfdyn.load(erd_dir / relative, mimic=mimic)
+
+
+@pytest.mark.parametrize("n_states", [1, 1023, 1024, 1025, 2049])
+def test_chunk_boundaries_at_default_chunk(erd_dir, n_states):
+    model = _model(erd_dir, "panda_description/urdf/panda.urdf")
+    q, qd, tau = random_states(model, n_states, seed=n_states)
+    M = lagrangian.mass_matrix(model, q)
+    err = _relative_error(M, lagrangian._mass_matrix_property2(model, q))
+    assert err <= TOLERANCE, f"mass matrix at N = {n_states} differs by {err:.2e}"
+    qdd = urdfdyn.forward_dynamics(model, q, qd, tau)
+    err = _relative_error(qdd, dynamics._forward_dynamics_reference(model, q, qd, tau))
+    assert err <= 1e-10, f"forward dynamics at N = {n_states} differs by {err:.2e}"
+
+
+def test_batch_shapes(erd_dir):
+    model = _model(erd_dir, "talos_data/robots/talos_reduced.urdf")
+    q, qd, tau = random_states(model, 24, seed=3)
+    # One state, a flat batch, and a (4, 6) batch give the same numbers.
+    M_flat = lagrangian.mass_matrix(model, q)
+    M_grid = lagrangian.mass_matrix(model, q.reshape(4, 6, model.nq))
+    assert M_grid.shape == (4, 6, model.nq, model.nq), f"mass matrix shape {M_grid.shape}"
+    np.testing.assert_array_equal(M_grid.reshape(M_flat.shape), M_flat, "mass matrix (4, 6)")
+    M_one = lagrangian.mass_matrix(model, q[5])
+    assert M_one.shape == (model.nq, model.nq), f"mass matrix shape {M_one.shape}"
+    np.testing.assert_allclose(M_one, M_flat[5], rtol=0, atol=1e-13, err_msg="mass matrix, one")
+    qdd_flat = urdfdyn.forward_dynamics(model, q, qd, tau)
+    qdd_grid = urdfdyn.forward_dynamics(
+        model, q.reshape(4, 6, -1), qd.reshape(4, 6, -1), tau.reshape(4, 6, -1)
+    )
+    assert qdd_grid.shape == (4, 6, model.nq), f"qdd shape {qdd_grid.shape}"
+    np.testing.assert_allclose(qdd_grid.reshape(qdd_flat.shape), qdd_flat, rtol=0, atol=1e-12)
+    # Broadcasting one q against a batch of velocities.
+    qdd_b = urdfdyn.forward_dynamics(model, q[0], qd, tau)
+    qdd_r = dynamics._forward_dynamics_reference(model, q[0], qd, tau)
+    err = _relative_error(qdd_b, qdd_r)
+    assert err <= 1e-10, f"broadcast forward dynamics differs by {err:.2e}"
+
+
+def test_tree_zeros_between_branches(erd_dir):
+    model = _model(erd_dir, "talos_data/robots/talos_reduced.urdf")
+    q, _, _ = random_states(model, 5, seed=4)
+    M = lagrangian.mass_matrix(model, q)
+    carries = ancestry(model)
+    related = carries | carries.T
+    assert np.all(M[:, ~related] == 0.0), "mass matrix: nonzero entries between branches"
+    assert np.all(M[:, related] != 0.0), "mass matrix: zero entry on the tree"
+
+
+def test_tool_wrenches_in_forward_dynamics(erd_dir):
+    model = _model(erd_dir, "panda_description/urdf/panda.urdf", mimic=False)
+    q, qd, tau = random_states(model, 9, seed=6)
+    wrench = np.random.default_rng(6).normal(size=(9, 6))
+    tools = {"panda_hand": wrench}
+    qdd = urdfdyn.forward_dynamics(model, q, qd, tau, tool_wrenches=tools)
+    reference = dynamics._forward_dynamics_reference(model, q, qd, tau, tool_wrenches=tools)
+    err = _relative_error(qdd, reference)
+    assert err <= 1e-10, f"forward dynamics with a tool wrench differs by {err:.2e}"
+    # The wrench matters: without it the accelerations differ.
+    assert _relative_error(urdfdyn.forward_dynamics(model, q, qd, tau), qdd) > 1e-6
+
+
+def test_singular_mass_matrix_is_refused(erd_dir):
+    # romeo's hands move no mass.
+    model = _model(erd_dir, "romeo_description/urdf/romeo.urdf")
+    q, qd, tau = random_states(model, 3, seed=7)
+    with pytest.raises(urdfdyn.SingularMassMatrixError, match="not positive definite") as fast:
+        urdfdyn.forward_dynamics(model, q, qd, tau)
+    with pytest.raises(urdfdyn.SingularMassMatrixError) as reference:
+        dynamics._forward_dynamics_reference(model, q, qd, tau)
+    assert str(fast.value) == str(reference.value), "singular-M message differs"
+    assert "joints moving no mass: " in str(fast.value)
+
+
+def test_inertia_parameters_round_trip_and_motions():
+    rng = np.random.default_rng(8)
+    A = rng.normal(size=(3, 3))
+    p = fast_crba.inertia_parameters(
+        urdfdyn.spatial.spatial_inertia(2.5, rng.normal(size=3), A @ A.T + np.eye(3))
+    )
+    M6 = fast_crba.spatial_inertia_of(p)
+    np.testing.assert_array_equal(fast_crba.inertia_parameters(M6), p)
+    theta = rng.normal(size=5)
+    # A turn Rz(θ): the extended rows Y through _TURN_INERTIA equal Adᵀ M Ad.
+    for t in theta:
+        c, s = np.cos(t), np.sin(t)
+        Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        Ad = adjoint(np.linalg.inv(pose(Rz, np.zeros(3))))
+        expected = fast_crba.inertia_parameters(Ad.T @ M6 @ Ad)
+        Y = np.concatenate(
+            [p, c * p[0:4], s * p[0:4], np.cos(2 * t) * p[4:7], np.sin(2 * t) * p[4:7]]
+        )
+        np.testing.assert_allclose(fast_crba._TURN_INERTIA @ Y, expected, atol=1e-14)
+        # A slide Tz(d) by the elementwise formulas.
+        Ad = adjoint(np.linalg.inv(pose(np.eye(3), np.array([0.0, 0.0, t]))))
+        expected = fast_crba.inertia_parameters(Ad.T @ M6 @ Ad)
+        moved = p.copy()
+        fast_crba._translate_inertia(moved, t)
+        np.testing.assert_allclose(moved, expected, atol=1e-14)
+
+
+def test_cholesky_rows_equals_numpy():
+    rng = np.random.default_rng(9)
+    n, B = 6, 13
+    A = rng.normal(size=(B, n, n))
+    M = A @ np.swapaxes(A, -1, -2) + n * np.eye(n)
+    b = rng.normal(size=(B, n))
+    x = fast_crba.cholesky_solve_rows(np.ascontiguousarray(M.transpose(1, 2, 0)), b.T.copy())
+    np.testing.assert_allclose(x.T, np.linalg.solve(M, b[..., None])[..., 0], rtol=1e-12)
+    # Not positive definite at one sample: None.
+    M[4] = -M[4]
+    assert fast_crba.cholesky_solve_rows(M.transpose(1, 2, 0).copy(), b.T.copy()) is None
