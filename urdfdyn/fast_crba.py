@@ -28,6 +28,7 @@ merges: each mimic joint's row and column are added (× multiplier) to its coord
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from weakref import WeakKeyDictionary
 
@@ -40,8 +41,12 @@ from .model import Model
 Array = NDArray[np.float64]
 
 CHUNK = 1024
-"""Samples per chunk: the working set stays in cache, and every matrix product (at most
-10 × 25 × CHUNK multiply-adds) stays below OpenBLAS's threading threshold (2.6e5)."""
+"""Most samples per chunk: every matrix product (at most 10 × 25 × CHUNK multiply-adds)
+stays below OpenBLAS's threading threshold (2.6e5), so no threads are started."""
+
+CHUNK_ENTRIES = 16384
+"""Joints × samples per chunk: bigger trees take smaller chunks, so that the (14, n, B)
+column buffers stay in cache."""
 
 _PAD = 8
 """Extra samples per row of the chunk buffers: a row length that is not a power of two keeps
@@ -223,54 +228,45 @@ def crba_model(model: Model) -> CrbaModel:
 
 def mass_matrix_aligned(model: Model, q: Array) -> Array:
     """M(q) (N, nq, nq) for q (N, nq), chunk by chunk."""
-    K = crba_model(model)
     N, nq = q.shape
     out = np.empty((N, nq, nq))
-    buffer = _Buffer(model.n_joints)
-    for start in range(0, N, CHUNK):
-        stop = min(start + CHUNK, N)
-        theta = np.ascontiguousarray(model.joint_positions(q[start:stop]).T)
-        M = coordinate_mass_matrix(K, joint_mass_matrix(K, theta, buffer.zeros(stop - start)))
+    for rows, M in _mass_matrix_chunks(model, q, reuse=True):
         # (nq, nq, B) component rows -> (B, nq, nq) samples.
-        out[start:stop].reshape(stop - start, nq * nq)[...] = M.reshape(nq * nq, stop - start).T
+        out[rows] = M.transpose(2, 0, 1)
     return out
 
 
 def forward_dynamics_aligned(model: Model, q: Array, rhs: Array) -> Array | None:
     """qdd (N, nq) solving M(q) qdd = rhs for q, rhs (N, nq), chunk by chunk; None when M is
     not positive definite at some sample."""
-    K = crba_model(model)
-    N, nq = q.shape
-    qdd = np.empty((N, nq))
-    for start in range(0, N, CHUNK):
-        stop = min(start + CHUNK, N)
-        theta = np.ascontiguousarray(model.joint_positions(q[start:stop]).T)
-        # A fresh block: the factorization overwrites it (the entries between branches too).
-        M = coordinate_mass_matrix(K, joint_mass_matrix(K, theta, _Buffer.fresh(K, stop - start)))
-        x = cholesky_solve_rows(M, np.ascontiguousarray(rhs[start:stop].T))
+    qdd = np.empty(q.shape)
+    # Fresh blocks: the factorization overwrites them (the entries between branches too).
+    for rows, M in _mass_matrix_chunks(model, q, reuse=False):
+        x = cholesky_solve_rows(M, np.ascontiguousarray(rhs[rows].T))
         if x is None:
             return None
-        qdd[start:stop] = x.T
+        qdd[rows] = x.T
     return qdd
 
 
-class _Buffer:
-    """A zeroed (n, n, B) block per chunk size. ``joint_mass_matrix`` writes only the tree's
-    entries, always the same ones, so the zeros between branches survive reuse."""
-
-    def __init__(self, n: int) -> None:
-        self.n = n
-        self.blocks: dict[int, Array] = {}
-
-    def zeros(self, B: int) -> Array:
-        if B not in self.blocks:
-            self.blocks[B] = np.zeros((self.n, self.n, B + _PAD))[:, :, :B]
-        return self.blocks[B]
-
-    @staticmethod
-    def fresh(K: CrbaModel, B: int) -> Array:
-        n = len(K.parent)
-        return np.zeros((n, n, B + _PAD))[:, :, :B]
+def _mass_matrix_chunks(model: Model, q: Array, reuse: bool) -> Iterator[tuple[slice, Array]]:
+    """(rows, M_q (nq, nq, B)) for the chunks of q (N, nq). With ``reuse`` the blocks share
+    one buffer (valid until the next chunk, not to be written)."""
+    K = crba_model(model)
+    n, N = model.n_joints, q.shape[0]
+    chunk = _chunk_size(n)
+    # joint_mass_matrix writes only the tree's entries, the same ones every time, so a
+    # zeroed block can be reused, unless mimic joints are merged into it.
+    reuse = reuse and not K.mimic
+    blocks: dict[int, Array] = {}
+    for start in range(0, N, chunk):
+        stop = min(start + chunk, N)
+        B = stop - start
+        if not reuse or B not in blocks:
+            blocks[B] = np.zeros((n, n, B + _PAD))[:, :, :B]
+        theta = np.ascontiguousarray(model.joint_positions(q[start:stop]).T)
+        M = joint_mass_matrix(K, theta, blocks[B])
+        yield slice(start, stop), coordinate_mass_matrix(K, M)
 
 
 def joint_mass_matrix(K: CrbaModel, theta: Array, M: Array) -> Array:
@@ -332,21 +328,19 @@ def joint_mass_matrix(K: CrbaModel, theta: Array, M: Array) -> Array:
 
 
 def coordinate_mass_matrix(K: CrbaModel, M: Array) -> Array:
-    """M_q = Sᵀ M_θ S (nq, nq, B) from M_θ (n, n, B): each coupled mimic joint's row, then
-    column, added (× multiplier) to its coordinate's; M itself (not a copy) when there are
-    none. M is left as it is."""
+    """M_q = Sᵀ M_θ S (nq, nq, B) from M_θ (n, n, B), merged in place: each coupled mimic
+    joint's row, then column, added (× multiplier) to its coordinate's; then the
+    coordinates' rows and columns (a view when they come first)."""
     if not K.mimic:
         return M
-    # Sᵀ M: the coordinates' rows, with the mimic joints' rows merged in.
-    rows = M[K.primary]
-    index = {int(j): a for a, j in enumerate(K.primary)}
     for j, a, multiplier in K.mimic:
-        rows[index[a]] += multiplier * M[j]
-    # (Sᵀ M) S: the same for the columns.
-    Mq = rows[:, K.primary]
+        M[a] += multiplier * M[j]
     for j, a, multiplier in K.mimic:
-        Mq[:, index[a]] += multiplier * rows[:, j]
-    return Mq
+        M[:, a] += multiplier * M[:, j]
+    nq = len(K.primary)
+    if np.array_equal(K.primary, np.arange(nq)):
+        return M[:nq, :nq]
+    return M[np.ix_(K.primary, K.primary)]
 
 
 def cholesky_solve_rows(A: Array, b: Array) -> Array | None:
@@ -376,6 +370,11 @@ def cholesky_solve_rows(A: Array, b: Array) -> Array | None:
         x[j] *= inv_diag[j]
         x[:j] -= A[j, :j] * x[j]
     return x
+
+
+def _chunk_size(n: int) -> int:
+    """Samples per chunk for a tree of n joints."""
+    return min(CHUNK, max(128, CHUNK_ENTRIES // max(n, 1)))
 
 
 def _rows(shape: tuple[int, ...], B: int) -> Array:
