@@ -205,5 +205,10 @@ def test_cholesky_rows_equals_numpy():
     x = fast_crba.cholesky_solve_rows(np.ascontiguousarray(M.transpose(1, 2, 0)), b.T.copy())
     np.testing.assert_allclose(x.T, np.linalg.solve(M, b[..., None])[..., 0], rtol=1e-12)
     # Not positive definite at one sample: None.
-    M[4] = -M[4]
-    assert fast_crba.cholesky_solve_rows(M.transpose(1, 2, 0).copy(), b.T.copy()) is None
+    negative = M.copy()
+    negative[4] = -negative[4]
+    assert fast_crba.cholesky_solve_rows(negative.transpose(1, 2, 0).copy(), b.T) is None
+    # Semidefinite, a zero last pivot (a massless last joint): None.
+    singular = M.copy()
+    singular[7, -1, :] = singular[7, :, -1] = 0.0
+    assert fast_crba.cholesky_solve_rows(singular.transpose(1, 2, 0).copy(), b.T) is None

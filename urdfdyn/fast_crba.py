@@ -344,21 +344,23 @@ def coordinate_mass_matrix(K: CrbaModel, M: Array) -> Array:
 
 
 def cholesky_solve_rows(A: Array, b: Array) -> Array | None:
-    """x (n, B) with A x = b for A (n, n, B) symmetric (lower triangle read; A overwritten
-    by L of A = L Lᵀ) and b (n, B); None when A is not positive definite at some sample.
-    Right-looking: column j of L, then the trailing block − l lᵀ, elementwise over B."""
+    """x (n, B) with A x = b for A (n, n, B) symmetric (lower triangle read and overwritten
+    by L of A = L Lᵀ, but for its diagonal) and b (n, B); None when A is not positive
+    definite at some sample. Left-looking, column by column, elementwise over B:
+    L_jj = √(A_jj − Σ_k L_jk²), L_ij = (A_ij − Σ_k L_ik L_jk) / L_jj for i > j (k < j)."""
     n, B = b.shape
     inv_diag = np.empty((n, B))
     with np.errstate(invalid="ignore", divide="ignore"):
         for j in range(n):
-            # L_jj = √(A_jj); column below it scaled by 1 / L_jj.
+            # Column j (on and below the diagonal) less the columns before it.
+            if j:
+                A[j:, j] -= (A[j:, :j] * A[j, :j]).sum(axis=1)
+            # 1 / L_jj, and the column below it scaled by it.
             np.sqrt(A[j, j], out=inv_diag[j])
             np.divide(1.0, inv_diag[j], out=inv_diag[j])
-            col = A[j + 1 :, j]
-            col *= inv_diag[j]
-            # Trailing block: A ← A − l lᵀ.
-            A[j + 1 :, j + 1 :] -= col[:, None, :] * col[None, :, :]
-        if not np.all(inv_diag > 0.0):
+            A[j + 1 :, j] *= inv_diag[j]
+        # A pivot ≤ 0 (or NaN after one) leaves a 1 / L_jj that is not finite and > 0.
+        if not np.all((inv_diag > 0.0) & (inv_diag < np.inf)):
             return None
     x = b.copy()
     # L y = b, column by column.
