@@ -257,36 +257,46 @@ def _mass_matrix_chunks(model: Model, q: Array, reuse: bool) -> Iterator[tuple[s
     chunk = _chunk_size(n)
     # joint_mass_matrix writes only the tree's entries, the same ones every time, so a
     # zeroed block can be reused, unless mimic joints are merged into it.
+    # (Zeroing a used block costs less than fresh pages.)
     reuse = reuse and not K.mimic
     blocks: dict[int, Array] = {}
+    scratch: dict[int, tuple[Array, ...]] = {}
     for start in range(0, N, chunk):
         stop = min(start + chunk, N)
         B = stop - start
-        if not reuse or B not in blocks:
+        if B not in blocks:
             blocks[B] = np.zeros((n, n, B + _PAD))[:, :, :B]
+        elif not reuse:
+            blocks[B].fill(0.0)
         theta = np.ascontiguousarray(model.joint_positions(q[start:stop]).T)
-        M = joint_mass_matrix(K, theta, blocks[B])
+        M = joint_mass_matrix(K, theta, blocks[B], scratch)
         yield slice(start, stop), coordinate_mass_matrix(K, M)
 
 
-def joint_mass_matrix(K: CrbaModel, theta: Array, M: Array) -> Array:
+def joint_mass_matrix(
+    K: CrbaModel, theta: Array, M: Array, scratch: dict[int, tuple[Array, ...]] | None = None
+) -> Array:
     """Fill M (n, n, B) (zero off the tree) with M_θ at the joint positions theta (n, B), by
-    the CRBA in the aligned frames; returns M."""
+    the CRBA in the aligned frames; returns M. ``scratch`` keeps the working arrays between
+    calls (fresh pages cost more than the arithmetic on them)."""
     n, B = theta.shape
+    if scratch is None or B not in scratch:
+        work = (_rows((2, 2, n), B), _rows((n, 25), B), _rows((2, 14), n * B))
+        if scratch is not None:
+            scratch[B] = work
+    trig, Ic, F_rows = work if scratch is None else scratch[B]
     # cos θ, sin θ, and cos 2θ, sin 2θ for the rotational inertias.
-    trig = _rows((2, 2, n), B)
     np.cos(theta, out=trig[0, 0])
     np.sin(theta, out=trig[0, 1])
     np.subtract(trig[0, 0] ** 2, trig[0, 1] ** 2, out=trig[1, 0])
     np.multiply(2.0 * trig[0, 0], trig[0, 1], out=trig[1, 1])
     # Ic[i] (25, B): extended rows of the composite inertia: parameters (0..9), turn products
     # (10..23), 1 (24). Leaves start from their own body; parents are written by a child.
-    Ic = _rows((n, 25), B)
     Ic[:, 24] = 1.0
     Ic[K.leaf, :10] = K.inertia[K.leaf, :, None]
     # F[d % 2][:, j] (14, B): Fⱼ = Icⱼ ξⱼ (rows 0..5) in the frame of the joint being processed
     # (at depth d), and the turn products (6..13); the parent's frame is the other buffer.
-    F = _rows((2, 14), n * B).reshape(2, 14, n, B)
+    F = F_rows.reshape(2, 14, n, B)
     for i in reversed(range(n)):
         p, e = K.parent[i], K.end[i]
         Ici, Fd = Ic[i], F[K.depth[i] % 2]
