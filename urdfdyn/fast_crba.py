@@ -44,7 +44,7 @@ CHUNK = 1024
 """Most samples per chunk: every matrix product (at most 10 × 25 × CHUNK multiply-adds)
 stays below OpenBLAS's threading threshold (2.6e5), so no threads are started."""
 
-CHUNK_ENTRIES = 16384
+CHUNK_ENTRIES = 32768
 """Joints × samples per chunk: bigger trees take smaller chunks, so that the (14, n, B)
 column buffers stay in cache."""
 
@@ -111,7 +111,8 @@ class CrbaModel:
     after the turn or slide, on the extended wrench rows. ``F_of_p`` (n, 6, 10): Fᵢ = Icᵢ ξᵢ.
     ``revolute``, ``parent``, ``end`` (the subtree of i is i..end[i]−1), ``depth`` (n,);
     ``primary`` (nq,): the joint of each coordinate; ``mimic``: (joint, coordinate's joint,
-    multiplier) of every coupled mimic joint."""
+    multiplier) of every coupled mimic joint; ``theta_is_q``: θ = q (no coupling, no
+    offsets)."""
 
     inertia: Array
     W_inertia: Array
@@ -125,6 +126,7 @@ class CrbaModel:
     leaf: NDArray[np.bool_]
     primary: NDArray[np.int64]
     mimic: tuple[tuple[int, int, float], ...]
+    theta_is_q: bool
 
 
 _CRBA: WeakKeyDictionary[Model, CrbaModel] = WeakKeyDictionary()
@@ -221,6 +223,11 @@ def crba_model(model: Model) -> CrbaModel:
         leaf=np.array([i not in seen for i in range(n)], dtype=bool),
         primary=primary,
         mimic=mimic,
+        theta_is_q=bool(
+            np.array_equal(model.joint_coordinate, np.arange(n))
+            and np.all(model.joint_multiplier == 1.0)
+            and np.all(model.joint_offset == 0.0)
+        ),
     )
     _CRBA[model] = result
     return result
@@ -268,7 +275,9 @@ def _mass_matrix_chunks(model: Model, q: Array, reuse: bool) -> Iterator[tuple[s
             blocks[B] = np.zeros((n, n, B + _PAD))[:, :, :B]
         elif not reuse:
             blocks[B].fill(0.0)
-        theta = np.ascontiguousarray(model.joint_positions(q[start:stop]).T)
+        # θ (n, B) = q when every joint is its own coordinate.
+        q_rows = q[start:stop] if K.theta_is_q else model.joint_positions(q[start:stop])
+        theta = np.ascontiguousarray(q_rows.T)
         M = joint_mass_matrix(K, theta, blocks[B], scratch)
         yield slice(start, stop), coordinate_mass_matrix(K, M)
 
