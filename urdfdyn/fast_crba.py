@@ -112,7 +112,7 @@ class CrbaModel:
     ``revolute``, ``parent``, ``end`` (the subtree of i is i..end[i]−1), ``depth`` (n,);
     ``primary`` (nq,): the joint of each coordinate; ``mimic``: (joint, coordinate's joint,
     multiplier) of every coupled mimic joint; ``theta_is_q``: θ = q (no coupling, no
-    offsets)."""
+    offsets); ``between_lower``: the (rows, columns) of the lower triangle between branches."""
 
     inertia: Array
     W_inertia: Array
@@ -127,6 +127,7 @@ class CrbaModel:
     primary: NDArray[np.int64]
     mimic: tuple[tuple[int, int, float], ...]
     theta_is_q: bool
+    between_lower: tuple[NDArray[np.int64], NDArray[np.int64]]
 
 
 _CRBA: WeakKeyDictionary[Model, CrbaModel] = WeakKeyDictionary()
@@ -210,6 +211,13 @@ def crba_model(model: Model) -> CrbaModel:
     depth = np.zeros(n, dtype=np.int64)
     for i in range(n):
         depth[i] = 0 if parent[i] < 0 else depth[parent[i]] + 1
+    # (i, j), i > j, on different branches: M_ij = 0.
+    carries = np.eye(n, dtype=bool)  # carries[a, b]: a is b or an ancestor of b
+    for i in range(n):
+        if parent[i] >= 0:
+            carries[:, i] |= carries[:, parent[i]]
+    related = carries | carries.T
+    between_lower = np.nonzero(np.tril(~related, -1))
     result = CrbaModel(
         inertia=inertia,
         W_inertia=(P25 @ motion[:, :, :]),
@@ -223,6 +231,7 @@ def crba_model(model: Model) -> CrbaModel:
         leaf=np.array([i not in seen for i in range(n)], dtype=bool),
         primary=primary,
         mimic=mimic,
+        between_lower=between_lower,
         theta_is_q=bool(
             np.array_equal(model.joint_coordinate, np.arange(n))
             and np.all(model.joint_multiplier == 1.0)
@@ -237,7 +246,7 @@ def mass_matrix_aligned(model: Model, q: Array) -> Array:
     """M(q) (N, nq, nq) for q (N, nq), chunk by chunk."""
     N, nq = q.shape
     out = np.empty((N, nq, nq))
-    for rows, M in _mass_matrix_chunks(model, q, reuse=True):
+    for rows, M in _mass_matrix_chunks(model, q):
         # (nq, nq, B) component rows -> (B, nq, nq) samples.
         out[rows] = M.transpose(2, 0, 1)
     return out
@@ -247,8 +256,8 @@ def forward_dynamics_aligned(model: Model, q: Array, rhs: Array) -> Array | None
     """qdd (N, nq) solving M(q) qdd = rhs for q, rhs (N, nq), chunk by chunk; None when M is
     not positive definite at some sample."""
     qdd = np.empty(q.shape)
-    # Fresh blocks: the factorization overwrites them (the entries between branches too).
-    for rows, M in _mass_matrix_chunks(model, q, reuse=False):
+    # The factorization reads the lower triangle and overwrites it (between branches too).
+    for rows, M in _mass_matrix_chunks(model, q, for_cholesky=True):
         x = cholesky_solve_rows(M, np.ascontiguousarray(rhs[rows].T))
         if x is None:
             return None
@@ -256,38 +265,48 @@ def forward_dynamics_aligned(model: Model, q: Array, rhs: Array) -> Array | None
     return qdd
 
 
-def _mass_matrix_chunks(model: Model, q: Array, reuse: bool) -> Iterator[tuple[slice, Array]]:
-    """(rows, M_q (nq, nq, B)) for the chunks of q (N, nq). With ``reuse`` the blocks share
-    one buffer (valid until the next chunk, not to be written)."""
+def _mass_matrix_chunks(
+    model: Model, q: Array, for_cholesky: bool = False
+) -> Iterator[tuple[slice, Array]]:
+    """(rows, M_q (nq, nq, B)) for the chunks of q (N, nq), in one reused block (valid until
+    the next chunk). ``for_cholesky``: only the lower triangle (without coupled mimic
+    joints), and the block may be overwritten."""
     K = crba_model(model)
     n, N = model.n_joints, q.shape[0]
     chunk = _chunk_size(n)
-    # joint_mass_matrix writes only the tree's entries, the same ones every time, so a
-    # zeroed block can be reused, unless mimic joints are merged into it.
-    # (Zeroing a used block costs less than fresh pages.)
-    reuse = reuse and not K.mimic
+    lower_only = for_cholesky and not K.mimic
     blocks: dict[int, Array] = {}
     scratch: dict[int, tuple[Array, ...]] = {}
     for start in range(0, N, chunk):
         stop = min(start + chunk, N)
         B = stop - start
+        # joint_mass_matrix writes the tree's entries, the same ones every time, so a zeroed
+        # block is reused (cheaper than fresh pages); what else was written is zeroed again:
+        # the lower triangle between branches after a factorization, the merged mimic rows.
         if B not in blocks:
             blocks[B] = np.zeros((n, n, B + _PAD))[:, :, :B]
-        elif not reuse:
+        elif K.mimic:
             blocks[B].fill(0.0)
+        elif for_cholesky:
+            blocks[B][K.between_lower] = 0.0
         # θ (n, B) = q when every joint is its own coordinate.
         q_rows = q[start:stop] if K.theta_is_q else model.joint_positions(q[start:stop])
         theta = np.ascontiguousarray(q_rows.T)
-        M = joint_mass_matrix(K, theta, blocks[B], scratch)
+        M = joint_mass_matrix(K, theta, blocks[B], scratch, upper=not lower_only)
         yield slice(start, stop), coordinate_mass_matrix(K, M)
 
 
 def joint_mass_matrix(
-    K: CrbaModel, theta: Array, M: Array, scratch: dict[int, tuple[Array, ...]] | None = None
+    K: CrbaModel,
+    theta: Array,
+    M: Array,
+    scratch: dict[int, tuple[Array, ...]] | None = None,
+    upper: bool = True,
 ) -> Array:
     """Fill M (n, n, B) (zero off the tree) with M_θ at the joint positions theta (n, B), by
     the CRBA in the aligned frames; returns M. ``scratch`` keeps the working arrays between
-    calls (fresh pages cost more than the arithmetic on them)."""
+    calls (fresh pages cost more than the arithmetic on them); ``upper=False`` leaves the
+    upper triangle alone."""
     n, B = theta.shape
     if scratch is None or B not in scratch:
         work = (_rows((2, 2, n), B), _rows((n, 25), B), _rows((2, 14), n * B))
@@ -313,8 +332,9 @@ def joint_mass_matrix(
         np.matmul(K.F_of_p[i], Ici[:10], out=Fd[:6, i])
         # M_ij = ξᵢᵀ F_j for j in the subtree of i (every F_j now in the frame of i).
         row = Fd[TZ if K.revolute[i] else FZ, i:e]
-        M[i, i:e] = row
-        M[i + 1 : e, i] = row[1:]
+        M[i:e, i] = row
+        if upper:
+            M[i, i + 1 : e] = row[1:]
         if p < 0:
             continue
         # The subtree's columns to the parent frame: F ← Ad_{H⁻¹}ᵀ Adᵀ_{exp(ξθ)⁻¹} F.
