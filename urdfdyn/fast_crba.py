@@ -5,20 +5,27 @@ Same quantities as :func:`urdfdyn.lagrangian.mass_matrix` (there in the root fra
 by the CRBA in the aligned joint frames C'ᵢ, where every joint axis is z:
 
 1. **Composite inertias as 10 parameters.** A spatial inertia [[m I, −ĥ], [ĥ, I_O]] is
-   stored as p = (m, h, I_O) — mass, first moment h = m c and the rotational inertia about
-   the frame origin (6 of the symmetric 3×3) — one (10, B) block of component rows per
-   joint. Moving it to the parent frame, Ic ↦ Ad_{g⁻¹}ᵀ Ic Ad_{g⁻¹} with g = H exp(ξθ), is
-   the joint motion (Rz(θ): h ↦ Rz h, I_O ↦ Rz I_O Rzᵀ, a few elementwise operations; Tz(d)
-   for a prismatic joint) followed by a constant linear 10×10 map (the congruence by
-   Ad_{H⁻¹}), one matrix product over the batch. From the leaves: Ic_λ(i) += T_i(Icᵢ).
+   stored as p = (h, Ixz, Iyz, Ixx, Iyy, Ixy, m, hz, Izz) with h = m c the first moment and
+   I_O the rotational inertia about the frame origin: one (10, B) block of component rows
+   per joint. Moving it to the parent frame, Ic ↦ Ad_{g⁻¹}ᵀ Ic Ad_{g⁻¹} with g = H exp(ξθ),
+   is the joint's turn Rz(θ) (h ↦ Rz h, I_O ↦ Rz I_O Rzᵀ: (hx, hy), (Ixz, Iyz) turn by θ,
+   ((Ixx − Iyy)/2, Ixy) by 2θ) followed by the constant congruence by Ad_{H⁻¹}, linear in p.
+   The turn is linear in the extended rows Y = (p, cos θ · p[0:4], sin θ · p[0:4],
+   cos 2θ · p[4:7], sin 2θ · p[4:7], 1), so the whole step is 14 elementwise products and
+   one constant (10, 25) matrix product over the batch (the 1 adds the parent's own body).
+   From the leaves: Ic_λ(i) += T_i(Icᵢ). A prismatic joint slides its inertia elementwise.
 2. **Joint-space columns by subtree.** Fⱼ = Icⱼ ξⱼ (a column of Icⱼ, read off p because
-   ξⱼ = e_z) is carried up through the ancestors i of j (Fᵢ-frame ← Adᵀ_{g⁻¹} F) and
+   ξⱼ = e_z) is carried up through the ancestors i of j (F ← Adᵀ_{g⁻¹} F, likewise the
+   products with cos θ, sin θ and one constant (6, 14) matrix per column) and
    M_ij = ξᵢᵀ F. The joints are in depth-first order, so the columns of the subtree of i are
-   the contiguous block i..end(i)−1 of one (6, n, B) array: each joint moves its whole
-   subtree with one rotation and one 6×6 matrix product. Entries between branches stay 0.
-3. **Components first, chunks.** Everything is (components, samples) rows over chunks of
-   ``CHUNK`` samples; forward dynamics factors the (nq, nq, B) block by a column-by-column
-   Cholesky of elementwise operations in the same layout.
+   the contiguous block i..end(i)−1 of a (14, n, B) array: each joint moves its whole
+   subtree with one product call and one batched matrix call (two buffers, by the parity of
+   the depth, hold the frames of a joint and of its parent). Entries between branches stay
+   exactly 0.
+3. **Components first, chunks.** Everything is (components, samples) rows over chunks of at
+   most ``CHUNK`` samples, the working arrays reused from chunk to chunk; forward dynamics
+   factors the (nq, nq, B) block by a left-looking Cholesky of elementwise operations in the
+   same layout.
 
 M_ij is a coordinate-free quantity (ξᵢᵀ Ic_j ξⱼ in any common frame), so the result equals
 the root-frame Property 2 to rounding; tests check that on every robot. Coupled mimic joints
@@ -45,8 +52,8 @@ CHUNK = 1024
 stays below OpenBLAS's threading threshold (2.6e5), so no threads are started."""
 
 CHUNK_ENTRIES = 32768
-"""Joints × samples per chunk: bigger trees take smaller chunks, so that the (14, n, B)
-column buffers stay in cache."""
+"""Joints × samples per chunk: trees beyond 32 joints take smaller chunks, so that the
+(14, n, B) column buffers stay in cache."""
 
 _PAD = 8
 """Extra samples per row of the chunk buffers: a row length that is not a power of two keeps
@@ -109,10 +116,12 @@ class CrbaModel:
     elementwise slide, on p only), plus the parent's own body inertia in the constant column
     when i is the first child processed (``first``). ``W_wrench`` (n, 6, 14): Ad_{H⁻¹}ᵀ
     after the turn or slide, on the extended wrench rows. ``F_of_p`` (n, 6, 10): Fᵢ = Icᵢ ξᵢ.
-    ``revolute``, ``parent``, ``end`` (the subtree of i is i..end[i]−1), ``depth`` (n,);
+    ``revolute``, ``parent``, ``end`` (the subtree of i is i..end[i]−1), ``depth``, ``leaf``
+    (no children) (n,);
     ``primary`` (nq,): the joint of each coordinate; ``mimic``: (joint, coordinate's joint,
     multiplier) of every coupled mimic joint; ``theta_is_q``: θ = q (no coupling, no
-    offsets); ``between_lower``: the (rows, columns) of the lower triangle between branches."""
+    offsets); ``between_lower``, ``between_merged``: (rows, columns) between branches, in the
+    lower triangle, in the rows and columns that mimic joints merge into."""
 
     inertia: Array
     W_inertia: Array
@@ -128,6 +137,7 @@ class CrbaModel:
     mimic: tuple[tuple[int, int, float], ...]
     theta_is_q: bool
     between_lower: tuple[NDArray[np.int64], NDArray[np.int64]]
+    between_merged: tuple[NDArray[np.int64], NDArray[np.int64]]
 
 
 _CRBA: WeakKeyDictionary[Model, CrbaModel] = WeakKeyDictionary()
@@ -218,6 +228,11 @@ def crba_model(model: Model) -> CrbaModel:
             carries[:, i] |= carries[:, parent[i]]
     related = carries | carries.T
     between_lower = np.nonzero(np.tril(~related, -1))
+    # ... and those in the rows and columns that mimic joints are merged into.
+    merged = np.zeros((n, n), dtype=bool)
+    for _, a, _ in mimic:
+        merged[a] = merged[:, a] = True
+    between_merged = np.nonzero(merged & ~related)
     result = CrbaModel(
         inertia=inertia,
         W_inertia=(P25 @ motion[:, :, :]),
@@ -232,6 +247,7 @@ def crba_model(model: Model) -> CrbaModel:
         primary=primary,
         mimic=mimic,
         between_lower=between_lower,
+        between_merged=between_merged,
         theta_is_q=bool(
             np.array_equal(model.joint_coordinate, np.arange(n))
             and np.all(model.joint_multiplier == 1.0)
@@ -285,8 +301,10 @@ def _mass_matrix_chunks(
         # the lower triangle between branches after a factorization, the merged mimic rows.
         if B not in blocks:
             blocks[B] = np.zeros((n, n, B + _PAD))[:, :, :B]
-        elif K.mimic:
+        elif K.mimic and for_cholesky:
             blocks[B].fill(0.0)
+        elif K.mimic:
+            blocks[B][K.between_merged] = 0.0
         elif for_cholesky:
             blocks[B][K.between_lower] = 0.0
         # θ (n, B) = q when every joint is its own coordinate.
