@@ -212,3 +212,22 @@ def test_cholesky_rows_equals_numpy():
     singular = M.copy()
     singular[7, -1, :] = singular[7, :, -1] = 0.0
     assert fast_crba.cholesky_solve_rows(singular.transpose(1, 2, 0).copy(), b.T) is None
+
+
+@pytest.mark.parametrize(
+    "relative", ["panda_description/urdf/panda.urdf", "talos_data/robots/talos_reduced.urdf"]
+)
+def test_result_does_not_depend_on_the_batch(erd_dir, relative):
+    # Bit for bit: a state gives the same M and qdd alone, in a short batch, in a long one.
+    model = _model(erd_dir, relative)
+    q, _, rhs = random_states(model, 1500, seed=13)
+    M = lagrangian.mass_matrix(model, q)
+    qdd = fast_crba.forward_dynamics_aligned(model, q, rhs)
+    for k in (0, 5, 1029, 1499):
+        np.testing.assert_array_equal(lagrangian.mass_matrix(model, q[k]), M[k], "M, one state")
+        np.testing.assert_array_equal(
+            fast_crba.forward_dynamics_aligned(model, q[k : k + 1], rhs[k : k + 1])[0],
+            qdd[k],
+            "qdd, one state",
+        )
+    np.testing.assert_array_equal(lagrangian.mass_matrix(model, q[3:20]), M[3:20], "M, 17")

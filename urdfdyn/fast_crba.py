@@ -55,6 +55,9 @@ CHUNK_ENTRIES = 32768
 """Joints × samples per chunk: trees beyond 32 joints take smaller chunks, so that the
 (14, n, B) column buffers stay in cache."""
 
+_WIDTH = 8
+"""The working width of a chunk is a multiple of this many samples."""
+
 _PAD = 8
 """Extra samples per row of the chunk buffers: a row length that is not a power of two keeps
 the transposed copy to (B, nq, nq) from hitting one cache set."""
@@ -295,7 +298,10 @@ def _mass_matrix_chunks(
     scratch: dict[int, tuple[Array, ...]] = {}
     for start in range(0, N, chunk):
         stop = min(start + chunk, N)
-        B = stop - start
+        # The working width is a multiple of _WIDTH (θ = 0 beyond the samples): a sample's
+        # products then do not depend on where it sits in the batch, so the result does not
+        # depend on the batch size (OpenBLAS's kernels round differently in their tails).
+        B = -(-(stop - start) // _WIDTH) * _WIDTH
         # joint_mass_matrix writes the tree's entries, the same ones every time, so a zeroed
         # block is reused (cheaper than fresh pages); what else was written is zeroed again:
         # the lower triangle between branches after a factorization, the merged mimic rows.
@@ -309,9 +315,10 @@ def _mass_matrix_chunks(
             blocks[B][K.between_lower] = 0.0
         # θ (n, B) = q when every joint is its own coordinate.
         q_rows = q[start:stop] if K.theta_is_q else model.joint_positions(q[start:stop])
-        theta = np.ascontiguousarray(q_rows.T)
+        theta = np.zeros((n, B))
+        theta[:, : stop - start] = q_rows.T
         M = joint_mass_matrix(K, theta, blocks[B], scratch, upper=not lower_only)
-        yield slice(start, stop), coordinate_mass_matrix(K, M)
+        yield slice(start, stop), coordinate_mass_matrix(K, M)[..., : stop - start]
 
 
 def joint_mass_matrix(
