@@ -416,9 +416,11 @@ def cholesky_solve_rows(A: Array, b: Array) -> Array | None:
     inv_diag = np.empty((n, B))
     with np.errstate(invalid="ignore", divide="ignore"):
         for j in range(n):
-            # Column j (on and below the diagonal) less the columns before it.
-            if j:
-                A[j:, j] -= (A[j:, :j] * A[j, :j]).sum(axis=1)
+            # Column j (on and below the diagonal) less the columns before it, one at a time
+            # (the same order for every sample, whatever the batch).
+            column = A[j:, j]
+            for k in range(j):
+                column -= A[j:, k] * A[j, k]
             # 1 / L_jj, and the column below it scaled by it.
             np.sqrt(A[j, j], out=inv_diag[j])
             np.divide(1.0, inv_diag[j], out=inv_diag[j])
