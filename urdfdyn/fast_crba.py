@@ -338,11 +338,17 @@ def joint_mass_matrix(
         if scratch is not None:
             scratch[B] = work
     trig, Ic, F_rows = work if scratch is None else scratch[B]
-    # cos θ, sin θ, and cos 2θ, sin 2θ for the rotational inertias.
-    np.cos(theta, out=trig[0, 0])
-    np.sin(theta, out=trig[0, 1])
-    np.subtract(trig[0, 0] ** 2, trig[0, 1] ** 2, out=trig[1, 0])
-    np.multiply(2.0 * trig[0, 0], trig[0, 1], out=trig[1, 1])
+    # cos θ, sin θ from t = tan(θ/2): (1 − t², 2t) / (1 + t²), to an ulp (numpy's float64
+    # tan is vectorized, its cos and sin are not: a tenth of the time).
+    t = np.tan(0.5 * theta)
+    t_sq = t * t
+    inv = 1.0 / (1.0 + t_sq)
+    c, s = trig[0, 0], trig[0, 1]
+    np.multiply(1.0 - t_sq, inv, out=c)
+    np.multiply(2.0 * t, inv, out=s)
+    # cos 2θ, sin 2θ for the rotational inertias.
+    np.multiply(c - s, c + s, out=trig[1, 0])
+    np.multiply(2.0 * c, s, out=trig[1, 1])
     # Ic[i] (25, B): extended rows of the composite inertia: parameters (0..9), turn products
     # (10..23), 1 (24). Leaves start from their own body; parents are written by a child.
     Ic[:, 24] = 1.0
