@@ -238,7 +238,7 @@ def crba_model(model: Model) -> CrbaModel:
     between_merged = np.nonzero(merged & ~related)
     result = CrbaModel(
         inertia=inertia,
-        W_inertia=(P25 @ motion[:, :, :]),
+        W_inertia=P25 @ motion,
         W_wrench=W_wrench,
         F_of_p=np.where(revolute[:, None, None], _F_TURN, _F_SLIDE),
         revolute=revolute,
