@@ -202,16 +202,19 @@ def test_cholesky_rows_equals_numpy():
     A = rng.normal(size=(B, n, n))
     M = A @ np.swapaxes(A, -1, -2) + n * np.eye(n)
     b = rng.normal(size=(B, n))
-    x = fast_crba.cholesky_solve_rows(np.ascontiguousarray(M.transpose(1, 2, 0)), b.T.copy())
+    x, definite = fast_crba.cholesky_solve_rows(M.transpose(1, 2, 0).copy(), b.T.copy())
     np.testing.assert_allclose(x.T, np.linalg.solve(M, b[..., None])[..., 0], rtol=1e-12)
-    # Not positive definite at one sample: None.
+    assert definite.all(), "positive definite matrices reported as not"
+    # Not positive definite at one sample.
     negative = M.copy()
     negative[4] = -negative[4]
-    assert fast_crba.cholesky_solve_rows(negative.transpose(1, 2, 0).copy(), b.T) is None
-    # Semidefinite, a zero last pivot (a massless last joint): None.
+    _, definite = fast_crba.cholesky_solve_rows(negative.transpose(1, 2, 0).copy(), b.T)
+    assert list(np.flatnonzero(~definite)) == [4], "negative definite sample not found"
+    # Semidefinite, a zero last pivot (a massless last joint).
     singular = M.copy()
     singular[7, -1, :] = singular[7, :, -1] = 0.0
-    assert fast_crba.cholesky_solve_rows(singular.transpose(1, 2, 0).copy(), b.T) is None
+    _, definite = fast_crba.cholesky_solve_rows(singular.transpose(1, 2, 0).copy(), b.T)
+    assert list(np.flatnonzero(~definite)) == [7], "zero pivot not found"
 
 
 @pytest.mark.parametrize(

@@ -267,7 +267,7 @@ def mass_matrix_aligned(model: Model, q: Array) -> Array:
     out = np.empty((N, nq, nq))
     for rows, M in _mass_matrix_chunks(model, q):
         # (nq, nq, B) component rows -> (B, nq, nq) samples.
-        out[rows] = M.transpose(2, 0, 1)
+        out[rows] = M[..., : rows.stop - rows.start].transpose(2, 0, 1)
     return out
 
 
@@ -277,10 +277,14 @@ def forward_dynamics_aligned(model: Model, q: Array, rhs: Array) -> Array | None
     qdd = np.empty(q.shape)
     # The factorization reads the lower triangle and overwrites it (between branches too).
     for rows, M in _mass_matrix_chunks(model, q, for_cholesky=True):
-        x = cholesky_solve_rows(M, np.ascontiguousarray(rhs[rows].T))
-        if x is None:
+        # The whole working width (the samples beyond the chunk's solve for 0).
+        b = np.zeros(M.shape[1:])
+        B = rows.stop - rows.start
+        b[:, :B] = rhs[rows].T
+        x, definite = cholesky_solve_rows(M, b)
+        if not np.all(definite[:B]):
             return None
-        qdd[rows] = x.T
+        qdd[rows] = x[:, :B].T
     return qdd
 
 
@@ -288,8 +292,9 @@ def _mass_matrix_chunks(
     model: Model, q: Array, for_cholesky: bool = False
 ) -> Iterator[tuple[slice, Array]]:
     """(rows, M_q (nq, nq, B)) for the chunks of q (N, nq), in one reused block (valid until
-    the next chunk). ``for_cholesky``: only the lower triangle (without coupled mimic
-    joints), and the block may be overwritten."""
+    the next chunk); B ≥ the chunk's samples is the working width, a multiple of _WIDTH.
+    ``for_cholesky``: only the lower triangle (without coupled mimic joints), and the block
+    may be overwritten."""
     K = crba_model(model)
     n, N = model.n_joints, q.shape[0]
     chunk = _chunk_size(n)
@@ -318,7 +323,7 @@ def _mass_matrix_chunks(
         theta = np.zeros((n, B))
         theta[:, : stop - start] = q_rows.T
         M = joint_mass_matrix(K, theta, blocks[B], scratch, upper=not lower_only)
-        yield slice(start, stop), coordinate_mass_matrix(K, M)[..., : stop - start]
+        yield slice(start, stop), coordinate_mass_matrix(K, M)
 
 
 def joint_mass_matrix(
@@ -413,37 +418,35 @@ def coordinate_mass_matrix(K: CrbaModel, M: Array) -> Array:
     return M[np.ix_(K.primary, K.primary)]
 
 
-def cholesky_solve_rows(A: Array, b: Array) -> Array | None:
+def cholesky_solve_rows(A: Array, b: Array) -> tuple[Array, NDArray[np.bool_]]:
     """x (n, B) with A x = b for A (n, n, B) symmetric (lower triangle read and overwritten
-    by L of A = L Lᵀ, but for its diagonal) and b (n, B); None when A is not positive
-    definite at some sample. Left-looking, column by column, elementwise over B:
-    L_jj = √(A_jj − Σ_k L_jk²), L_ij = (A_ij − Σ_k L_ik L_jk) / L_jj for i > j (k < j)."""
+    by L of A = L Lᵀ, but for its diagonal) and b (n, B), and ``definite`` (B,): whether A
+    is positive definite at each sample (x is meaningless where not). Left-looking, column
+    by column, elementwise over B: L_jj = √(A_jj − Σ_k L_jk²) and
+    L_ij = (A_ij − Σ_k L_ik L_jk) / L_jj for i > j (k < j)."""
     n, B = b.shape
-    inv_diag = np.empty((n, B))
-    with np.errstate(invalid="ignore", divide="ignore"):
+    inv_diag = np.ones((n, B))
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         for j in range(n):
-            # Column j (on and below the diagonal) less the columns before it, one at a time
-            # (the same order for every sample, whatever the batch).
-            column = A[j:, j]
-            for k in range(j):
-                column -= A[j:, k] * A[j, k]
+            # Column j (on and below the diagonal) less the columns before it.
+            if j:
+                A[j:, j] -= np.einsum("ikb,kb->ib", A[j:, :j], A[j, :j])
             # 1 / L_jj, and the column below it scaled by it.
             np.sqrt(A[j, j], out=inv_diag[j])
             np.divide(1.0, inv_diag[j], out=inv_diag[j])
             A[j + 1 :, j] *= inv_diag[j]
         # A pivot ≤ 0 (or NaN after one) leaves a 1 / L_jj that is not finite and > 0.
-        if not np.all((inv_diag > 0.0) & (inv_diag < np.inf)):
-            return None
-    x = b.copy()
-    # L y = b, column by column.
-    for j in range(n):
-        x[j] *= inv_diag[j]
-        x[j + 1 :] -= A[j + 1 :, j] * x[j]
-    # Lᵀ x = y, column by column of Lᵀ (row j of L).
-    for j in reversed(range(n)):
-        x[j] *= inv_diag[j]
-        x[:j] -= A[j, :j] * x[j]
-    return x
+        definite = np.all((inv_diag > 0.0) & (inv_diag < np.inf), axis=0)
+        x = b.copy()
+        # L y = b, column by column.
+        for j in range(n):
+            x[j] *= inv_diag[j]
+            x[j + 1 :] -= A[j + 1 :, j] * x[j]
+        # Lᵀ x = y, column by column of Lᵀ (row j of L).
+        for j in reversed(range(n)):
+            x[j] *= inv_diag[j]
+            x[:j] -= A[j, :j] * x[j]
+    return x, definite
 
 
 def _chunk_size(n: int) -> int:
