@@ -4,6 +4,7 @@ dynamics._forward_dynamics_reference)."""
 
 from __future__ import annotations
 
+import concurrent.futures
 import warnings
 
 import numpy as np
@@ -234,3 +235,32 @@ def test_result_does_not_depend_on_the_batch(erd_dir, relative):
             "qdd, one state",
         )
     np.testing.assert_array_equal(lagrangian.mass_matrix(model, q[3:20]), M[3:20], "M, 17")
+
+
+def test_working_arrays_kept_between_calls(erd_dir):
+    # Consecutive calls reuse the working arrays of the previous one (per thread and mode):
+    # alternate robots, modes and sizes, with mimic joints and trees, and two threads.
+    panda = _model(erd_dir, "panda_description/urdf/panda.urdf")
+    talos = _model(erd_dir, "talos_data/robots/talos_reduced.urdf")
+    baxter = _model(erd_dir, "baxter_description/urdf/baxter.urdf")
+    calls = []
+    for model, n_states in [(panda, 40), (talos, 1100), (panda, 9), (baxter, 30), (talos, 3)]:
+        q, qd, tau = random_states(model, n_states, seed=n_states)
+        calls.append((model, q, qd, tau))
+
+    def check(model, q, qd, tau):
+        err = _relative_error(
+            lagrangian.mass_matrix(model, q), lagrangian._mass_matrix_property2(model, q)
+        )
+        assert err <= TOLERANCE, f"{model.name}: mass matrix after reuse differs by {err:.2e}"
+        err = _relative_error(
+            urdfdyn.forward_dynamics(model, q, qd, tau),
+            dynamics._forward_dynamics_reference(model, q, qd, tau),
+        )
+        assert err <= 1e-10, f"{model.name}: forward dynamics after reuse differs by {err:.2e}"
+
+    for call in calls + calls:
+        check(*call)
+    with concurrent.futures.ThreadPoolExecutor(2) as pool:
+        for result in [pool.submit(check, *call) for call in calls * 2]:
+            result.result()

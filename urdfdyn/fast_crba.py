@@ -35,6 +35,7 @@ merges: each mimic joint's row and column are added (× multiplier) to its coord
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 from weakref import WeakKeyDictionary
@@ -296,11 +297,25 @@ def _mass_matrix_chunks(
     ``for_cholesky``: only the lower triangle (without coupled mimic joints), and the block
     may be overwritten."""
     K = crba_model(model)
+    blocks, scratch = _take_working_arrays(K, for_cholesky)
+    try:
+        yield from _chunks(model, K, q, for_cholesky, blocks, scratch)
+    finally:
+        _keep_working_arrays(K, for_cholesky, blocks, scratch)
+
+
+def _chunks(
+    model: Model,
+    K: CrbaModel,
+    q: Array,
+    for_cholesky: bool,
+    blocks: dict[int, Array],
+    scratch: dict[int, tuple[Array, ...]],
+) -> Iterator[tuple[slice, Array]]:
+    """The body of :func:`_mass_matrix_chunks`, with its working arrays."""
     n, N = model.n_joints, q.shape[0]
     chunk = _chunk_size(n)
     lower_only = for_cholesky and not K.mimic
-    blocks: dict[int, Array] = {}
-    scratch: dict[int, tuple[Array, ...]] = {}
     for start in range(0, N, chunk):
         stop = min(start + chunk, N)
         # The working width is a multiple of _WIDTH (θ = 0 beyond the samples): a sample's
@@ -324,6 +339,42 @@ def _mass_matrix_chunks(
         theta[:, : stop - start] = q_rows.T
         M = joint_mass_matrix(K, theta, blocks[B], scratch, upper=not lower_only)
         yield slice(start, stop), coordinate_mass_matrix(K, M)
+
+
+_WORKING = threading.local()
+"""Per thread, for each mode (for_cholesky), the working arrays of the last call:
+(CrbaModel, blocks, scratch). Fresh pages cost more than the arithmetic on them (a quarter
+of the time on the Panda), so consecutive calls for a model reuse them."""
+
+WORKING_BYTES = 32 * 2**20
+"""Working arrays up to this size are kept for the next call in the thread."""
+
+
+def _take_working_arrays(
+    K: CrbaModel, for_cholesky: bool
+) -> tuple[dict[int, Array], dict[int, tuple[Array, ...]]]:
+    """The kept working arrays for K in this mode, taken out (a nested call gets fresh ones),
+    or fresh ones."""
+    kept = getattr(_WORKING, "arrays", {})
+    entry = kept.pop(for_cholesky, None)
+    if entry is not None and entry[0] is K:
+        return entry[1], entry[2]
+    return {}, {}
+
+
+def _keep_working_arrays(
+    K: CrbaModel,
+    for_cholesky: bool,
+    blocks: dict[int, Array],
+    scratch: dict[int, tuple[Array, ...]],
+) -> None:
+    """Keep the working arrays of this call for the next one in the thread (if small)."""
+    size = sum(b.base.nbytes for b in blocks.values())
+    size += sum(a.base.nbytes for work in scratch.values() for a in work)
+    if size <= WORKING_BYTES:
+        if not hasattr(_WORKING, "arrays"):
+            _WORKING.arrays = {}
+        _WORKING.arrays[for_cholesky] = (K, blocks, scratch)
 
 
 def joint_mass_matrix(
