@@ -23,7 +23,8 @@ by the CRBA in the aligned joint frames C'ᵢ, where every joint axis is z:
    the depth, hold the frames of a joint and of its parent). Entries between branches stay
    exactly 0.
 3. **Components first, chunks.** Everything is (components, samples) rows over chunks of at
-   most ``CHUNK`` samples, the working arrays reused from chunk to chunk; forward dynamics
+   most ``CHUNK`` samples, the working arrays reused from chunk to chunk (and kept for the
+   next call in the thread, up to ``WORKING_BYTES``); forward dynamics
    factors the (nq, nq, B) block by a left-looking Cholesky of elementwise operations in the
    same layout.
 
