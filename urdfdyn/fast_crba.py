@@ -14,8 +14,9 @@ by the CRBA in the aligned joint frames C'ᵢ, where every joint axis is z:
    cos 2θ · p[4:7], sin 2θ · p[4:7], 1), so the whole step is 14 elementwise products and
    one constant (10, 25) matrix product over the batch (the 1 adds the parent's own body).
    From the leaves: Ic_λ(i) += T_i(Icᵢ). A prismatic joint slides its inertia elementwise.
-2. **Joint-space columns by subtree.** Fⱼ = Icⱼ ξⱼ (a column of Icⱼ, read off p because
-   ξⱼ = e_z) is carried up through the ancestors i of j (F ← Adᵀ_{g⁻¹} F, likewise the
+2. **Joint-space columns by subtree.** Fⱼ = Icⱼ ξⱼ (a column of Icⱼ, linear in p because
+   ξⱼ = e_z, so written straight into the parent frame from the extended rows of Icⱼ; M_jj
+   is Izz, or m) is carried up through the ancestors i of j (F ← Adᵀ_{g⁻¹} F, likewise the
    products with cos θ, sin θ and one constant (6, 14) matrix per column) and
    M_ij = ξᵢᵀ F. The joints are in depth-first order, so the columns of the subtree of i are
    the contiguous block i..end(i)−1 of a (14, n, B) array: each joint moves its whole
@@ -109,6 +110,13 @@ _F_TURN = np.zeros((6, 10))
 _F_TURN[[FX, FY, TX, TY, TZ], [HY, HX, IXZ, IYZ, IZZ]] = -1.0, 1.0, 1.0, 1.0, 1.0
 _F_SLIDE = np.zeros((6, 10))
 _F_SLIDE[[TX, TY, FZ], [HY, HX, M_]] = 1.0, -1.0, 1.0
+# The extended wrench rows of Fᵢ (F, c F[0:4], s F[0:4]) from the extended inertia rows Y of
+# a revolute joint: F[0:4] reads p[0:4] only, so its products are Y's.
+_F_TURN_EXTENDED = np.zeros((14, 25))
+_F_TURN_EXTENDED[:6, :10] = _F_TURN
+_F_TURN_EXTENDED[6:10, 10:14] = _F_TURN[:4, :4]
+_F_TURN_EXTENDED[10:14, 14:18] = _F_TURN[:4, :4]
+assert not _F_TURN[:4, 4:].any()
 
 
 @dataclass(frozen=True)
@@ -120,7 +128,9 @@ class CrbaModel:
     products, 1): the congruence by Ad_{H⁻¹} after the joint's turn (for a slide, after the
     elementwise slide, on p only), plus the parent's own body inertia in the constant column
     when i is the first child processed (``first``). ``W_wrench`` (n, 6, 14): Ad_{H⁻¹}ᵀ
-    after the turn or slide, on the extended wrench rows. ``F_of_p`` (n, 6, 10): Fᵢ = Icᵢ ξᵢ.
+    after the turn or slide, on the extended wrench rows. ``W_own`` (n, 6, 25): Fᵢ = Icᵢ ξᵢ
+    in the parent frame, from the extended rows Y of Icᵢ (a slide: from p, columns 0..9,
+    before it slides; it leaves Fᵢ = (m e_z, ·) as it is).
     ``revolute``, ``parent``, ``end`` (the subtree of i is i..end[i]−1), ``depth``, ``leaf``
     (no children) (n,);
     ``primary`` (nq,): the joint of each coordinate; ``mimic``: (joint, coordinate's joint,
@@ -131,7 +141,7 @@ class CrbaModel:
     inertia: Array
     W_inertia: Array
     W_wrench: Array
-    F_of_p: Array
+    W_own: Array
     revolute: NDArray[np.bool_]
     parent: NDArray[np.int64]
     end: NDArray[np.int64]
@@ -238,11 +248,14 @@ def crba_model(model: Model) -> CrbaModel:
     for _, a, _ in mimic:
         merged[a] = merged[:, a] = True
     between_merged = np.nonzero(merged & ~related)
+    W_own = np.zeros((n, 6, 25))
+    W_own[revolute] = W_wrench[revolute] @ _F_TURN_EXTENDED
+    W_own[~revolute, :, :10] = XT[~revolute] @ _F_SLIDE
     result = CrbaModel(
         inertia=inertia,
         W_inertia=P25 @ motion,
         W_wrench=W_wrench,
-        F_of_p=np.where(revolute[:, None, None], _F_TURN, _F_SLIDE),
+        W_own=W_own,
         revolute=revolute,
         parent=parent,
         end=end,
@@ -416,37 +429,41 @@ def joint_mass_matrix(
     for i in reversed(range(n)):
         p, e = K.parent[i], K.end[i]
         Ici, Fd = Ic[i], F[K.depth[i] % 2]
-        # Fᵢ = Icᵢ ξᵢ, a column of Icᵢ.
-        np.matmul(K.F_of_p[i], Ici[:10], out=Fd[:6, i])
-        # M_ij = ξᵢᵀ F_j for j in the subtree of i (every F_j now in the frame of i).
-        row = Fd[TZ if K.revolute[i] else FZ, i:e]
-        M[i:e, i] = row
-        if upper:
-            M[i, i + 1 : e] = row[1:]
+        # M_ii = ξᵢᵀ Icᵢ ξᵢ (Izz, or m for a slide); M_ij = ξᵢᵀ F_j for j below i in its
+        # subtree (every F_j now in the frame of i).
+        np.copyto(M[i, i], Ici[IZZ if K.revolute[i] else M_])
+        if e > i + 1:
+            row = Fd[TZ if K.revolute[i] else FZ, i + 1 : e]
+            M[i + 1 : e, i] = row
+            if upper:
+                M[i, i + 1 : e] = row
         if p < 0:
             continue
-        # The subtree's columns to the parent frame: F ← Ad_{H⁻¹}ᵀ Adᵀ_{exp(ξθ)⁻¹} F.
-        Fs = Fd[:, i:e]
-        if K.revolute[i]:
-            cs = trig[0, :, i, None, None, :]
-            np.multiply(Fs[None, :4], cs, out=Fs[6:14].reshape(2, 4, e - i, B))
-        else:
-            np.multiply(Fs[:4], theta[i], out=Fs[6:10])
-            Fs[10:14] = 0.0
-        # One (6, 14) @ (14, B) product per column, batched in one call: each stays below
-        # OpenBLAS's threading threshold (threads only contend on a loaded machine).
-        np.matmul(
-            K.W_wrench[i],
-            Fs.transpose(1, 0, 2),
-            out=F[1 - K.depth[i] % 2][:6, i:e].transpose(1, 0, 2),
-        )
-        # Ic_λ (+)= P_i · (joint motion of Icᵢ).
+        Fp = F[1 - K.depth[i] % 2]
+        # Fᵢ = Icᵢ ξᵢ straight to the parent frame, from the turn products of Icᵢ.
         if K.revolute[i]:
             np.multiply(Ici[None, 0:4], trig[0, :, i, None, :], out=Ici[10:18].reshape(2, 4, B))
             np.multiply(Ici[None, 4:7], trig[1, :, i, None, :], out=Ici[18:24].reshape(2, 3, B))
+            np.matmul(K.W_own[i], Ici, out=Fp[:6, i])
         else:
+            np.matmul(K.W_own[i, :, :10], Ici[:10], out=Fp[:6, i])
             _translate_inertia(Ici, theta[i])
             Ici[10:24] = 0.0
+        # The columns below i to the parent frame: F ← Ad_{H⁻¹}ᵀ Adᵀ_{exp(ξθ)⁻¹} F.
+        if e > i + 1:
+            Fs = Fd[:, i + 1 : e]
+            if K.revolute[i]:
+                cs = trig[0, :, i, None, None, :]
+                np.multiply(Fs[None, :4], cs, out=Fs[6:14].reshape(2, 4, e - i - 1, B))
+            else:
+                np.multiply(Fs[:4], theta[i], out=Fs[6:10])
+                Fs[10:14] = 0.0
+            # One (6, 14) @ (14, B) product per column, batched in one call: each stays
+            # below OpenBLAS's threading threshold (threads only contend on a loaded machine).
+            np.matmul(
+                K.W_wrench[i], Fs.transpose(1, 0, 2), out=Fp[:6, i + 1 : e].transpose(1, 0, 2)
+            )
+        # Ic_λ (+)= P_i · (joint motion of Icᵢ).
         if K.first[i]:
             np.matmul(K.W_inertia[i], Ici, out=Ic[p, :10])
         else:
