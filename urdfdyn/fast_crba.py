@@ -54,9 +54,9 @@ CHUNK = 1024
 """Most samples per chunk: every matrix product (at most 10 × 25 × CHUNK multiply-adds)
 stays below OpenBLAS's threading threshold (2.6e5), so no threads are started."""
 
-CHUNK_ENTRIES = 32768
-"""Joints × samples per chunk: trees beyond 32 joints take smaller chunks, so that the
-(14, n, B) column buffers stay in cache."""
+CHUNK_ENTRIES = 16384
+"""Joints × samples per chunk: trees beyond 16 joints take smaller chunks, so that the
+(14, n, B) column buffers and the (n, n, B) block stay in cache (Talos: 512)."""
 
 _WIDTH = 8
 """The working width of a chunk is a multiple of this many samples."""
