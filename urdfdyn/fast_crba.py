@@ -1,0 +1,540 @@
+"""The composite-rigid-body algorithm (SPEC §5, Property 2) and forward dynamics, arranged
+for throughput on long trajectories, in the aligned joint frames of :mod:`urdfdyn.fast`.
+
+Same quantities as :func:`urdfdyn.lagrangian.mass_matrix` (there in the root frame), computed
+by the CRBA in the aligned joint frames C'ᵢ, where every joint axis is z:
+
+1. **Composite inertias as 10 parameters.** A spatial inertia [[m I, −ĥ], [ĥ, I_O]] is
+   stored as p = (h, Ixz, Iyz, Ixx, Iyy, Ixy, m, hz, Izz) with h = m c the first moment and
+   I_O the rotational inertia about the frame origin: one (10, B) block of component rows
+   per joint. Moving it to the parent frame, Ic ↦ Ad_{g⁻¹}ᵀ Ic Ad_{g⁻¹} with g = H exp(ξθ),
+   is the joint's turn Rz(θ) (h ↦ Rz h, I_O ↦ Rz I_O Rzᵀ: (hx, hy), (Ixz, Iyz) turn by θ,
+   ((Ixx − Iyy)/2, Ixy) by 2θ) followed by the constant congruence by Ad_{H⁻¹}, linear in p.
+   The turn is linear in the extended rows Y = (p, cos θ · p[0:4], sin θ · p[0:4],
+   cos 2θ · p[4:7], sin 2θ · p[4:7], 1), so the whole step is 14 elementwise products and
+   one constant (10, 25) matrix product over the batch (the 1 adds the parent's own body).
+   From the leaves: Ic_λ(i) += T_i(Icᵢ). A prismatic joint slides its inertia elementwise.
+2. **Joint-space columns by subtree.** Fⱼ = Icⱼ ξⱼ (a column of Icⱼ, linear in p because
+   ξⱼ = e_z, so written straight into the parent frame from the extended rows of Icⱼ; M_jj
+   is Izz, or m) is carried up through the ancestors i of j (F ← Adᵀ_{g⁻¹} F, likewise the
+   products with cos θ, sin θ and one constant (6, 14) matrix per column) and
+   M_ij = ξᵢᵀ F. The joints are in depth-first order, so the columns of the subtree of i are
+   the contiguous block i..end(i)−1 of a (14, n, B) array: each joint moves its whole
+   subtree with one product call and one batched matrix call (two buffers, by the parity of
+   the depth, hold the frames of a joint and of its parent). Entries between branches stay
+   exactly 0.
+3. **Components first, chunks.** Everything is (components, samples) rows over chunks of at
+   most ``CHUNK`` samples, the working arrays reused from chunk to chunk (and kept for the
+   next call in the thread, up to ``WORKING_BYTES``); forward dynamics
+   factors the (nq, nq, B) block by a left-looking Cholesky of elementwise operations in the
+   same layout.
+
+M_ij is a coordinate-free quantity (ξᵢᵀ Ic_j ξⱼ in any common frame), so the result equals
+the root-frame Property 2 to rounding; tests check that on every robot. Coupled mimic joints
+map to coordinates by M_q = Sᵀ M_θ S, with S = ``model.coordinate_matrix`` identity-with-
+merges: each mimic joint's row and column are added (× multiplier) to its coordinate's.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Iterator
+from dataclasses import dataclass
+from weakref import WeakKeyDictionary
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import fast
+from .model import Model
+
+Array = NDArray[np.float64]
+
+CHUNK = 1024
+"""Most samples per chunk: every matrix product (at most 10 × 25 × CHUNK multiply-adds)
+stays below OpenBLAS's threading threshold (2.6e5), so no threads are started."""
+
+CHUNK_ENTRIES = 16384
+"""Joints × samples per chunk: trees beyond 16 joints take smaller chunks, so that the
+(14, n, B) column buffers and the (n, n, B) block stay in cache (Talos: 512)."""
+
+_WIDTH = 8
+"""The working width of a chunk is a multiple of this many samples."""
+
+_PAD = 8
+"""Extra samples per row of the chunk buffers: a row length that is not a power of two keeps
+the transposed copy to (B, nq, nq) from hitting one cache set."""
+
+# Rows of the 10 inertia parameters. The pairs (HX, HY) and (IXZ, IYZ) turn like vectors
+# under Rz, (IXX, IYY, IXY) with the double angle; M_, HZ, IZZ stay.
+HX, HY, IXZ, IYZ, IXX, IYY, IXY, M_, HZ, IZZ = range(10)
+
+# Rows of a wrench (f, τ) in the CRBA: the components that Rz turns first.
+FX, FY, TX, TY, FZ, TZ = range(6)
+_WRENCH_ORDER = [0, 1, 3, 4, 2, 5]
+"""_WRENCH_ORDER[k]: the row of the usual (f, τ) order that is row k here."""
+
+# A turn by Rz(θ) is linear in the extended rows Y = (p, c p[0:4], s p[0:4], c2 p[4:7],
+# s2 p[4:7]) (24 rows; c2, s2 = cos 2θ, sin 2θ): Rz·p = _TURN_INERTIA @ Y.
+_TURN_INERTIA = np.zeros((10, 24))
+for _x, _y in ((HX, HY), (IXZ, IYZ)):
+    # x' = c x − s y, y' = s x + c y
+    _TURN_INERTIA[_x, 10 + _x], _TURN_INERTIA[_x, 14 + _y] = 1.0, -1.0
+    _TURN_INERTIA[_y, 14 + _x], _TURN_INERTIA[_y, 10 + _y] = 1.0, 1.0
+# a = (Ixx + Iyy)/2 stays, (d, Ixy) = ((Ixx − Iyy)/2, Ixy) turns by 2θ.
+for _row, _sign in ((IXX, 1.0), (IYY, -1.0)):
+    _TURN_INERTIA[_row, [IXX, IYY]] = 0.5
+    _TURN_INERTIA[_row, [18 + 0, 18 + 1]] = 0.5 * _sign, -0.5 * _sign
+    _TURN_INERTIA[_row, 21 + 2] = -_sign
+_TURN_INERTIA[IXY, [21 + 0, 21 + 1]] = 0.5, -0.5
+_TURN_INERTIA[IXY, 18 + 2] = 1.0
+for _row in (M_, HZ, IZZ):
+    _TURN_INERTIA[_row, _row] = 1.0
+_TURN_INERTIA_24 = np.zeros((24, 24))
+_TURN_INERTIA_24[:10] = _TURN_INERTIA
+
+# Wrenches likewise with Y = (F, c F[0:4], s F[0:4]) (14 rows): Rz·F = _TURN_WRENCH @ Y; a
+# slide Tz(d) (τ ← τ + d e_z × f) with Y = (F, d F[0:4], 0): _SLIDE_WRENCH @ Y.
+_TURN_WRENCH = np.zeros((6, 14))
+for _x, _y in ((FX, FY), (TX, TY)):
+    _TURN_WRENCH[_x, 6 + _x], _TURN_WRENCH[_x, 10 + _y] = 1.0, -1.0
+    _TURN_WRENCH[_y, 10 + _x], _TURN_WRENCH[_y, 6 + _y] = 1.0, 1.0
+_TURN_WRENCH[[FZ, TZ], [FZ, TZ]] = 1.0
+_SLIDE_WRENCH = np.zeros((6, 14))
+_SLIDE_WRENCH[range(6), range(6)] = 1.0
+_SLIDE_WRENCH[TX, 6 + FY], _SLIDE_WRENCH[TY, 6 + FX] = -1.0, 1.0
+
+# Fᵢ = Icᵢ ξᵢ from the parameters: (e_z × h, I_O e_z) = (−hy, hx, Ixz, Iyz, 0, Izz) for a
+# turn about z, (m e_z, h × e_z) = (0, 0, hy, −hx, m, 0) for a slide along z.
+_F_TURN = np.zeros((6, 10))
+_F_TURN[[FX, FY, TX, TY, TZ], [HY, HX, IXZ, IYZ, IZZ]] = -1.0, 1.0, 1.0, 1.0, 1.0
+_F_SLIDE = np.zeros((6, 10))
+_F_SLIDE[[TX, TY, FZ], [HY, HX, M_]] = 1.0, -1.0, 1.0
+# The extended wrench rows of Fᵢ (F, c F[0:4], s F[0:4]) from the extended inertia rows Y of
+# a revolute joint: F[0:4] reads p[0:4] only, so its products are Y's.
+_F_TURN_EXTENDED = np.zeros((14, 25))
+_F_TURN_EXTENDED[:6, :10] = _F_TURN
+_F_TURN_EXTENDED[6:10, 10:14] = _F_TURN[:4, :4]
+_F_TURN_EXTENDED[10:14, 14:18] = _F_TURN[:4, :4]
+assert not _F_TURN[:4, 4:].any()
+
+
+@dataclass(frozen=True)
+class CrbaModel:
+    """Constants of the aligned CRBA (n moving joints, nq coordinates).
+
+    ``inertia`` (n, 10): body inertia parameters in the aligned frames. ``W_inertia``
+    (n, 10, 25): Ic_λ(i) (+)= W_inertia[i] @ Y, Y the 25 extended rows of Icᵢ (p, the turn
+    products, 1): the congruence by Ad_{H⁻¹} after the joint's turn (for a slide, after the
+    elementwise slide, on p only), plus the parent's own body inertia in the constant column
+    when i is the first child processed (``first``). ``W_wrench`` (n, 6, 14): Ad_{H⁻¹}ᵀ
+    after the turn or slide, on the extended wrench rows. ``W_own`` (n, 6, 25): Fᵢ = Icᵢ ξᵢ
+    in the parent frame, from the extended rows Y of Icᵢ (a slide: from p, columns 0..9,
+    before it slides; it leaves Fᵢ = (m e_z, ·) as it is).
+    ``revolute``, ``parent``, ``end`` (the subtree of i is i..end[i]−1), ``depth``, ``leaf``
+    (no children) (n,);
+    ``primary`` (nq,): the joint of each coordinate; ``mimic``: (joint, coordinate's joint,
+    multiplier) of every coupled mimic joint; ``theta_is_q``: θ = q (no coupling, no
+    offsets); ``between_lower``, ``between_merged``: (rows, columns) between branches, in the
+    lower triangle, in the rows and columns that mimic joints merge into."""
+
+    inertia: Array
+    W_inertia: Array
+    W_wrench: Array
+    W_own: Array
+    revolute: NDArray[np.bool_]
+    parent: NDArray[np.int64]
+    end: NDArray[np.int64]
+    depth: NDArray[np.int64]
+    first: NDArray[np.bool_]
+    leaf: NDArray[np.bool_]
+    primary: NDArray[np.int64]
+    mimic: tuple[tuple[int, int, float], ...]
+    theta_is_q: bool
+    between_lower: tuple[NDArray[np.int64], NDArray[np.int64]]
+    between_merged: tuple[NDArray[np.int64], NDArray[np.int64]]
+
+
+_CRBA: WeakKeyDictionary[Model, CrbaModel] = WeakKeyDictionary()
+
+
+def inertia_parameters(M: Array) -> Array:
+    """p (10,) of a spatial inertia M (6, 6) = [[m I, −ĥ], [ĥ, I_O]]."""
+    p = np.empty(10)
+    p[M_] = M[0, 0]
+    p[[HX, HY, HZ]] = M[5, 1], M[3, 2], M[4, 0]
+    p[[IXX, IYY, IZZ, IXY, IXZ, IYZ]] = M[3, 3], M[4, 4], M[5, 5], M[3, 4], M[3, 5], M[4, 5]
+    return p
+
+
+def spatial_inertia_of(p: Array) -> Array:
+    """M (6, 6) = [[m I, −ĥ], [ĥ, I_O]] of the parameters p (10,)."""
+    h_hat = np.array([[0.0, -p[HZ], p[HY]], [p[HZ], 0.0, -p[HX]], [-p[HY], p[HX], 0.0]])
+    I_O = np.array([[p[IXX], p[IXY], p[IXZ]], [p[IXY], p[IYY], p[IYZ]], [p[IXZ], p[IYZ], p[IZZ]]])
+    return np.block([[p[M_] * np.eye(3), -h_hat], [h_hat, I_O]])
+
+
+def crba_model(model: Model) -> CrbaModel:
+    """The CRBA constants of ``model`` (computed once per model, then cached)."""
+    if model in _CRBA:
+        return _CRBA[model]
+    am = fast.aligned(model)
+    n = model.n_joints
+    inertia = np.array([inertia_parameters(am.M[i]) for i in range(n)]).reshape(n, 10)
+    # P_i e_k = p(Xᵀ M(e_k) X), X = Ad_{H⁻¹}: congruence is linear in the parameters.
+    P = np.empty((n, 10, 10))
+    basis = np.eye(10)
+    for i in range(n):
+        for k in range(10):
+            moved = am.X[i].T @ spatial_inertia_of(basis[k]) @ am.X[i]
+            P[i, :, k] = inertia_parameters(moved)
+            assert np.allclose(spatial_inertia_of(P[i, :, k]), moved, atol=1e-12)
+    # Depth-first order: the subtree of i is i..end[i]-1.
+    end = np.arange(1, n + 1)
+    for i in reversed(range(n)):
+        p = am.parent[i]
+        if p >= 0:
+            end[p] = max(end[p], end[i])
+    for i in range(n):
+        inside = end[i]
+        for j in range(i + 1, inside):
+            k = j
+            while k > i:
+                k = am.parent[k]
+            assert k == i, "joints must be in depth-first order (contiguous subtrees)"
+    coordinate = model.joint_coordinate
+    own = np.array([j.coordinate >= 0 for j in model.joints], dtype=bool)
+    primary = np.flatnonzero(own)
+    assert np.array_equal(coordinate[primary], np.arange(model.nq))
+    mimic = tuple(
+        (int(j), int(primary[coordinate[j]]), float(model.joint_multiplier[j]))
+        for j in np.flatnonzero(~own)
+    )
+    # Ad_{H⁻¹}ᵀ on wrenches, in the row order of the CRBA, after the joint's own motion.
+    XT = np.swapaxes(am.X, -1, -2)[:, _WRENCH_ORDER][:, :, _WRENCH_ORDER]
+    revolute = np.asarray(am.revolute, dtype=bool).reshape(n)
+    W_wrench = XT @ np.where(revolute[:, None, None], _TURN_WRENCH, _SLIDE_WRENCH)
+    # The joint's own motion on the extended rows: the turn (Y rows 10..23) or, for a slide,
+    # the parameters as they are (the slide is applied to them elementwise before).
+    motion = np.zeros((n, 25, 25))
+    motion[:, :24, :24] = np.where(revolute[:, None, None], _TURN_INERTIA_24, 0.0)
+    motion[~revolute, :10, :10] = np.eye(10)
+    motion[:, 24, 24] = 1.0
+    parent = am.parent
+    # The first child processed (the last in index order) writes Ic_λ with the parent's own
+    # body inertia (constant column), the others add to it.
+    first = np.zeros(n, dtype=bool)
+    seen: set[int] = set()
+    for i in reversed(range(n)):
+        if parent[i] >= 0 and parent[i] not in seen:
+            first[i] = True
+            seen.add(int(parent[i]))
+    P25 = np.zeros((n, 10, 25))
+    P25[:, :, :10] = P
+    for i in np.flatnonzero(first):
+        P25[i, :, 24] = inertia[parent[i]]
+    depth = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        depth[i] = 0 if parent[i] < 0 else depth[parent[i]] + 1
+    # (i, j), i > j, on different branches: M_ij = 0.
+    carries = np.eye(n, dtype=bool)  # carries[a, b]: a is b or an ancestor of b
+    for i in range(n):
+        if parent[i] >= 0:
+            carries[:, i] |= carries[:, parent[i]]
+    related = carries | carries.T
+    between_lower = np.nonzero(np.tril(~related, -1))
+    # ... and those in the rows and columns that mimic joints are merged into.
+    merged = np.zeros((n, n), dtype=bool)
+    for _, a, _ in mimic:
+        merged[a] = merged[:, a] = True
+    between_merged = np.nonzero(merged & ~related)
+    W_own = np.zeros((n, 6, 25))
+    W_own[revolute] = W_wrench[revolute] @ _F_TURN_EXTENDED
+    W_own[~revolute, :, :10] = XT[~revolute] @ _F_SLIDE
+    result = CrbaModel(
+        inertia=inertia,
+        W_inertia=P25 @ motion,
+        W_wrench=W_wrench,
+        W_own=W_own,
+        revolute=revolute,
+        parent=parent,
+        end=end,
+        depth=depth,
+        first=first,
+        leaf=np.array([i not in seen for i in range(n)], dtype=bool),
+        primary=primary,
+        mimic=mimic,
+        between_lower=between_lower,
+        between_merged=between_merged,
+        theta_is_q=bool(
+            np.array_equal(model.joint_coordinate, np.arange(n))
+            and np.all(model.joint_multiplier == 1.0)
+            and np.all(model.joint_offset == 0.0)
+        ),
+    )
+    _CRBA[model] = result
+    return result
+
+
+def mass_matrix_aligned(model: Model, q: Array) -> Array:
+    """M(q) (N, nq, nq) for q (N, nq), chunk by chunk."""
+    N, nq = q.shape
+    out = np.empty((N, nq, nq))
+    for rows, M in _mass_matrix_chunks(model, q):
+        # (nq, nq, B) component rows -> (B, nq, nq) samples.
+        out[rows] = M[..., : rows.stop - rows.start].transpose(2, 0, 1)
+    return out
+
+
+def forward_dynamics_aligned(model: Model, q: Array, rhs: Array) -> Array | None:
+    """qdd (N, nq) solving M(q) qdd = rhs for q, rhs (N, nq), chunk by chunk; None when M is
+    not positive definite at some sample."""
+    qdd = np.empty(q.shape)
+    # The factorization reads the lower triangle and overwrites it (between branches too).
+    for rows, M in _mass_matrix_chunks(model, q, for_cholesky=True):
+        # The whole working width (the samples beyond the chunk's solve for 0).
+        b = np.zeros(M.shape[1:])
+        B = rows.stop - rows.start
+        b[:, :B] = rhs[rows].T
+        x, definite = cholesky_solve_rows(M, b)
+        if not np.all(definite[:B]):
+            return None
+        qdd[rows] = x[:, :B].T
+    return qdd
+
+
+def _mass_matrix_chunks(
+    model: Model, q: Array, for_cholesky: bool = False
+) -> Iterator[tuple[slice, Array]]:
+    """(rows, M_q (nq, nq, B)) for the chunks of q (N, nq), in one reused block (valid until
+    the next chunk); B ≥ the chunk's samples is the working width, a multiple of _WIDTH.
+    ``for_cholesky``: only the lower triangle (without coupled mimic joints), and the block
+    may be overwritten."""
+    K = crba_model(model)
+    blocks, scratch = _take_working_arrays(K, for_cholesky)
+    try:
+        yield from _chunks(model, K, q, for_cholesky, blocks, scratch)
+    finally:
+        _keep_working_arrays(K, for_cholesky, blocks, scratch)
+
+
+def _chunks(
+    model: Model,
+    K: CrbaModel,
+    q: Array,
+    for_cholesky: bool,
+    blocks: dict[int, Array],
+    scratch: dict[int, tuple[Array, ...]],
+) -> Iterator[tuple[slice, Array]]:
+    """The body of :func:`_mass_matrix_chunks`, with its working arrays."""
+    n, N = model.n_joints, q.shape[0]
+    chunk = _chunk_size(n)
+    lower_only = for_cholesky and not K.mimic
+    for start in range(0, N, chunk):
+        stop = min(start + chunk, N)
+        # The working width is a multiple of _WIDTH (θ = 0 beyond the samples): a sample's
+        # products then do not depend on where it sits in the batch, so the result does not
+        # depend on the batch size (OpenBLAS's kernels round differently in their tails).
+        B = -(-(stop - start) // _WIDTH) * _WIDTH
+        # joint_mass_matrix writes the tree's entries, the same ones every time, so a zeroed
+        # block is reused (cheaper than fresh pages); what else was written is zeroed again:
+        # the lower triangle between branches after a factorization, the merged mimic rows.
+        if B not in blocks:
+            blocks[B] = np.zeros((n, n, B + _PAD))[:, :, :B]
+        elif K.mimic and for_cholesky:
+            blocks[B].fill(0.0)
+        elif K.mimic:
+            blocks[B][K.between_merged] = 0.0
+        elif for_cholesky:
+            blocks[B][K.between_lower] = 0.0
+        # θ (n, B) = q when every joint is its own coordinate.
+        q_rows = q[start:stop] if K.theta_is_q else model.joint_positions(q[start:stop])
+        theta = np.zeros((n, B))
+        theta[:, : stop - start] = q_rows.T
+        M = joint_mass_matrix(K, theta, blocks[B], scratch, upper=not lower_only)
+        yield slice(start, stop), coordinate_mass_matrix(K, M)
+
+
+_WORKING = threading.local()
+"""Per thread, for each mode (for_cholesky), the working arrays of the last call:
+(CrbaModel, blocks, scratch). Fresh pages cost more than the arithmetic on them (a quarter
+of the time on the Panda), so consecutive calls for a model reuse them."""
+
+WORKING_BYTES = 32 * 2**20
+"""Working arrays up to this size are kept for the next call in the thread."""
+
+
+def _take_working_arrays(
+    K: CrbaModel, for_cholesky: bool
+) -> tuple[dict[int, Array], dict[int, tuple[Array, ...]]]:
+    """The kept working arrays for K in this mode, taken out (a nested call gets fresh ones),
+    or fresh ones."""
+    kept = getattr(_WORKING, "arrays", {})
+    entry = kept.pop(for_cholesky, None)
+    if entry is not None and entry[0] is K:
+        return entry[1], entry[2]
+    return {}, {}
+
+
+def _keep_working_arrays(
+    K: CrbaModel,
+    for_cholesky: bool,
+    blocks: dict[int, Array],
+    scratch: dict[int, tuple[Array, ...]],
+) -> None:
+    """Keep the working arrays of this call for the next one in the thread (if small)."""
+    size = sum(b.base.nbytes for b in blocks.values())
+    size += sum(a.base.nbytes for work in scratch.values() for a in work)
+    if size <= WORKING_BYTES:
+        if not hasattr(_WORKING, "arrays"):
+            _WORKING.arrays = {}
+        _WORKING.arrays[for_cholesky] = (K, blocks, scratch)
+
+
+def joint_mass_matrix(
+    K: CrbaModel,
+    theta: Array,
+    M: Array,
+    scratch: dict[int, tuple[Array, ...]] | None = None,
+    upper: bool = True,
+) -> Array:
+    """Fill M (n, n, B) (zero off the tree) with M_θ at the joint positions theta (n, B), by
+    the CRBA in the aligned frames; returns M. ``scratch`` keeps the working arrays between
+    calls (fresh pages cost more than the arithmetic on them); ``upper=False`` leaves the
+    upper triangle alone."""
+    n, B = theta.shape
+    if scratch is None or B not in scratch:
+        work = (_rows((2, 2, n), B), _rows((n, 25), B), _rows((2, 14), n * B))
+        if scratch is not None:
+            scratch[B] = work
+    trig, Ic, F_rows = work if scratch is None else scratch[B]
+    # cos θ, sin θ from t = tan(θ/2): (1 − t², 2t) / (1 + t²), to an ulp (numpy's float64
+    # tan is vectorized, its cos and sin are not: a tenth of the time).
+    t = np.tan(0.5 * theta)
+    t_sq = t * t
+    inv = 1.0 / (1.0 + t_sq)
+    c, s = trig[0, 0], trig[0, 1]
+    np.multiply(1.0 - t_sq, inv, out=c)
+    np.multiply(2.0 * t, inv, out=s)
+    # cos 2θ, sin 2θ for the rotational inertias.
+    np.multiply(c - s, c + s, out=trig[1, 0])
+    np.multiply(2.0 * c, s, out=trig[1, 1])
+    # Ic[i] (25, B): extended rows of the composite inertia: parameters (0..9), turn products
+    # (10..23), 1 (24). Leaves start from their own body; parents are written by a child.
+    Ic[:, 24] = 1.0
+    Ic[K.leaf, :10] = K.inertia[K.leaf, :, None]
+    # F[d % 2][:, j] (14, B): Fⱼ = Icⱼ ξⱼ (rows 0..5) in the frame of the joint being processed
+    # (at depth d), and the turn products (6..13); the parent's frame is the other buffer.
+    F = F_rows.reshape(2, 14, n, B)
+    for i in reversed(range(n)):
+        p, e = K.parent[i], K.end[i]
+        Ici, Fd = Ic[i], F[K.depth[i] % 2]
+        # M_ii = ξᵢᵀ Icᵢ ξᵢ (Izz, or m for a slide); M_ij = ξᵢᵀ F_j for j below i in its
+        # subtree (every F_j now in the frame of i).
+        np.copyto(M[i, i], Ici[IZZ if K.revolute[i] else M_])
+        if e > i + 1:
+            row = Fd[TZ if K.revolute[i] else FZ, i + 1 : e]
+            M[i + 1 : e, i] = row
+            if upper:
+                M[i, i + 1 : e] = row
+        if p < 0:
+            continue
+        Fp = F[1 - K.depth[i] % 2]
+        # Fᵢ = Icᵢ ξᵢ straight to the parent frame, from the turn products of Icᵢ.
+        if K.revolute[i]:
+            np.multiply(Ici[None, 0:4], trig[0, :, i, None, :], out=Ici[10:18].reshape(2, 4, B))
+            np.multiply(Ici[None, 4:7], trig[1, :, i, None, :], out=Ici[18:24].reshape(2, 3, B))
+            np.matmul(K.W_own[i], Ici, out=Fp[:6, i])
+        else:
+            np.matmul(K.W_own[i, :, :10], Ici[:10], out=Fp[:6, i])
+            _translate_inertia(Ici, theta[i])
+            Ici[10:24] = 0.0
+        # The columns below i to the parent frame: F ← Ad_{H⁻¹}ᵀ Adᵀ_{exp(ξθ)⁻¹} F.
+        if e > i + 1:
+            Fs = Fd[:, i + 1 : e]
+            if K.revolute[i]:
+                cs = trig[0, :, i, None, None, :]
+                np.multiply(Fs[None, :4], cs, out=Fs[6:14].reshape(2, 4, e - i - 1, B))
+            else:
+                np.multiply(Fs[:4], theta[i], out=Fs[6:10])
+                Fs[10:14] = 0.0
+            # One (6, 14) @ (14, B) product per column, batched in one call: each stays
+            # below OpenBLAS's threading threshold (threads only contend on a loaded machine).
+            np.matmul(
+                K.W_wrench[i], Fs.transpose(1, 0, 2), out=Fp[:6, i + 1 : e].transpose(1, 0, 2)
+            )
+        # Ic_λ (+)= P_i · (joint motion of Icᵢ).
+        if K.first[i]:
+            np.matmul(K.W_inertia[i], Ici, out=Ic[p, :10])
+        else:
+            Ic[p, :10] += K.W_inertia[i] @ Ici
+    return M
+
+
+def coordinate_mass_matrix(K: CrbaModel, M: Array) -> Array:
+    """M_q = Sᵀ M_θ S (nq, nq, B) from M_θ (n, n, B), merged in place: each coupled mimic
+    joint's row, then column, added (× multiplier) to its coordinate's; then the
+    coordinates' rows and columns (a view when they come first)."""
+    if not K.mimic:
+        return M
+    for j, a, multiplier in K.mimic:
+        M[a] += multiplier * M[j]
+    for j, a, multiplier in K.mimic:
+        M[:, a] += multiplier * M[:, j]
+    nq = len(K.primary)
+    if np.array_equal(K.primary, np.arange(nq)):
+        return M[:nq, :nq]
+    return M[np.ix_(K.primary, K.primary)]
+
+
+def cholesky_solve_rows(A: Array, b: Array) -> tuple[Array, NDArray[np.bool_]]:
+    """x (n, B) with A x = b for A (n, n, B) symmetric (lower triangle read and overwritten
+    by L of A = L Lᵀ, but for its diagonal) and b (n, B), and ``definite`` (B,): whether A
+    is positive definite at each sample (x is meaningless where not). Left-looking, column
+    by column, elementwise over B: L_jj = √(A_jj − Σ_k L_jk²) and
+    L_ij = (A_ij − Σ_k L_ik L_jk) / L_jj for i > j (k < j)."""
+    n, B = b.shape
+    inv_diag = np.ones((n, B))
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        for j in range(n):
+            # Column j (on and below the diagonal) less the columns before it.
+            if j:
+                A[j:, j] -= np.einsum("ikb,kb->ib", A[j:, :j], A[j, :j])
+            # 1 / L_jj, and the column below it scaled by it.
+            np.sqrt(A[j, j], out=inv_diag[j])
+            np.divide(1.0, inv_diag[j], out=inv_diag[j])
+            A[j + 1 :, j] *= inv_diag[j]
+        # A pivot ≤ 0 (or NaN after one) leaves a 1 / L_jj that is not finite and > 0.
+        definite = np.all((inv_diag > 0.0) & (inv_diag < np.inf), axis=0)
+        x = b.copy()
+        # L y = b, column by column.
+        for j in range(n):
+            x[j] *= inv_diag[j]
+            x[j + 1 :] -= A[j + 1 :, j] * x[j]
+        # Lᵀ x = y, column by column of Lᵀ (row j of L).
+        for j in reversed(range(n)):
+            x[j] *= inv_diag[j]
+            x[:j] -= A[j, :j] * x[j]
+    return x, definite
+
+
+def _chunk_size(n: int) -> int:
+    """Samples per chunk for a tree of n joints."""
+    return min(CHUNK, max(128, CHUNK_ENTRIES // max(n, 1)))
+
+
+def _rows(shape: tuple[int, ...], B: int) -> Array:
+    """An uninitialized (*shape, B) array whose rows are padded to B + _PAD (a row stride
+    that is not a power of two spreads the rows over the cache sets)."""
+    return np.empty((*shape, B + _PAD))[..., :B]
+
+
+def _translate_inertia(p: Array, d: Array) -> None:
+    """p ← parameters of the inertia moved by Tz(d), in place: h ← h + m d e_z,
+    I_O ← I_O − (d e_z) hᵀ − h (d e_z)ᵀ + 2 d h_z I + m d² (I − e_z e_zᵀ)."""
+    extra = d * (2.0 * p[HZ] + p[M_] * d)
+    p[IXX] += extra
+    p[IYY] += extra
+    p[IXZ] -= d * p[HX]
+    p[IYZ] -= d * p[HY]
+    p[HZ] += p[M_] * d
