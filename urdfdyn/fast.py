@@ -1,19 +1,29 @@
 """The Newton–Euler recursion of SPEC §3, arranged for throughput on long trajectories.
 
-Same equations as :func:`urdfdyn.dynamics.joint_forces`, three changes of arrangement:
+Same equations as :func:`urdfdyn.dynamics.joint_forces`, four changes of arrangement:
 
 1. **Aligned joint frames.** Each joint frame Cᵢ is turned by a constant rotation Rᵢ with
    Rᵢ e_z = aᵢ, so every joint axis is z: exp(ξ̂ᵢ θᵢ) is a planar rotation Rz(θᵢ) (or a
    translation along z) and the joint force is one component of the wrench. The constant
    parts, Ad_{H⁻¹} with H = R_λᵀ g_{λ(i),i}(0) Rᵢ and the inertias Adᵀ_R Mᵢ Ad_R, are 6×6
    matrices applied to the whole batch at once (one matrix product).
-2. **Components first.** Twists and wrenches are stored (6, N): each component is one
-   contiguous row, so the planar rotations and cross products are a few vector operations.
-3. **Chunks.** Samples are processed in chunks of ``CHUNK`` so that the working set stays in
+2. **Components first.** Twists and wrenches are stored as component rows (6, B), so the
+   planar rotations are a few vector operations on whole rows.
+3. **Constants folded into matrix products.** A rotation by θ is c·P + s·Q where P and
+   Q = J P (J: (x, y) → (y, −x)) are both rows of one constant matrix product; the bias
+   wrench −adᵀ_V M V is a constant (6 × 15) matrix times the products ω_k V_j, stacked under
+   V̇ so that Fᵢ = [Cᵢ | Mᵢ] [ωV; V̇ᵢ] is one product; the backward step Adᵀ of every child
+   plus the rotation's P and Q rows is one product per joint.
+4. **Chunks.** Samples are processed in chunks of ``CHUNK`` so that the working set stays in
    cache and memory stays flat whatever N is.
 
 Joint forces are invariant under the change of frame (τᵢ = ξᵢᵀ Fᵢ in any frame), so the
 result equals the plain recursion to rounding; tests check that on every robot.
+
+Row orders inside the recursion (``TWIST_ROWS``, ``WRENCH_ROWS`` index the standard (v, ω)
+and (f, m) orders): twists as (ωx, ωy, ωz, vx, vy, vz), so that ω_k (ω_k, .., ω_z, v) are
+contiguous rows; wrenches as (fx, fy, mx, my, fz, mz), so that the rows a z-rotation turns
+come first and the joint force is row 4 (prismatic) or 5 (revolute).
 """
 
 from __future__ import annotations
@@ -25,23 +35,54 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .model import Model
-from .spatial import adjoint, inverse, pose
+from .spatial import ad, adjoint, inverse, pose
 
 Array = NDArray[np.float64]
 
-CHUNK = 2048
-"""Samples per chunk (a few thousand keep the (6, CHUNK) rows in cache)."""
+CHUNK = 1024
+"""Samples per chunk (about a thousand keep each joint's rows in the 2 MB L2 cache)."""
+
+# Rows of a joint's forward block Z (36, B), by (twist, standard (v, ω) index, sign):
+#   0..15  products ω_k V_j (``PRODUCTS``), then the 21 rows (products; V̇) are contiguous
+#   16..21 V̇ as (ω_z, v_z; ω_x, v_x, ω_y, v_y)      22..27 V as (ω_x, v_x, ω_y, v_y; ω_z, v_z)
+#   28..35 Q = J P for the xy rows P = 18..25, J (x, y) = (y, −x)
+# so that every step works on a contiguous range of rows.
+VD_ROWS = ((5, 1), (2, 1), (3, 1), (0, 1), (4, 1), (1, 1))
+V_ROWS = ((3, 1), (0, 1), (4, 1), (1, 1), (5, 1), (2, 1))
+Q_ROWS = ((4, 1), (1, 1), (3, -1), (0, -1))
+PRODUCTS = tuple((k, j) for k in (0, 2, 4) for j in range(0 if k == 0 else 1, 6))
+"""Products V_k V_j (indices into V's rows, k an ω row) that the bias wrench is linear in: the
+products ω ω and ω v, with ω_z ω_y twice (the products v v drop out: v × (m v) = 0)."""
+WRENCH_ROWS = np.array([0, 1, 3, 4, 2, 5])
+"""Wrench rows in the backward pass: (f_x, f_y, m_x, m_y, f_z, m_z)."""
 
 
 @dataclass(frozen=True)
 class AlignedModel:
-    """Constants of the aligned recursion: ``X`` (n, 6, 6) = Ad_{H⁻¹}, ``M`` (n, 6, 6) the
-    inertias in the aligned frames, ``revolute`` (n,) bool, ``parent`` (n,) int."""
+    """Constants of the aligned recursion.
+
+    ``X`` (n, 6, 6) = Ad_{H⁻¹}, ``M`` (n, 6, 6) the inertias in the aligned frames (both in
+    the standard (v, ω) orders), ``revolute`` (n,) bool, ``parent`` (n,) int. The rest are the
+    matrices of the chunked recursion in its row orders: ``forward`` (n, 10, 6) = [X; J X],
+    ``force`` (n, 6, 21) = [C | M] (bias coefficients of ``PRODUCTS``, inertia),
+    ``backward`` (n arrays (10 or 8, 6 + 10 k)) = [I; E] [I | Xᵀ of the k children], and the
+    layout of the wrench rows: ``own_row``, ``slot_row``, ``tau_row`` (n,), ``n_rows``;
+    ``buffer`` (n,) the forward block each joint uses, ``n_buffers``."""
 
     X: Array
     M: Array
     revolute: NDArray[np.bool_]
     parent: NDArray[np.int64]
+    forward: Array
+    inputs: Array
+    force: Array
+    backward: tuple[Array, ...]
+    own_row: NDArray[np.int64]
+    slot_row: NDArray[np.int64]
+    tau_row: NDArray[np.int64]
+    n_rows: int
+    buffer: NDArray[np.int64]
+    n_buffers: int
 
 
 _ALIGNED: WeakKeyDictionary[Model, AlignedModel] = WeakKeyDictionary()
@@ -58,16 +99,52 @@ def _rotation_taking_z_to(a: Array) -> Array:
     return R
 
 
+def _bias_coefficients(M: Array) -> Array:
+    """C (6, 16): −adᵀ_V M V = C [V_k V_j] (``PRODUCTS``), in wrench rows."""
+    V_index = [k for k, _ in V_ROWS]
+
+    def bias(*rows: int) -> Array:
+        V = np.zeros(6)
+        V[[V_index[r] for r in rows]] = 1.0
+        return (-ad(V).T @ M @ V)[WRENCH_ROWS]
+
+    def pair(k: int, j: int) -> Array:
+        # the coefficient of V_k V_j in a quadratic form
+        return bias(k) if k == j else bias(k, j) - bias(k) - bias(j)
+
+    C = np.zeros((6, len(PRODUCTS)))
+    seen = set()
+    for col, (k, j) in enumerate(PRODUCTS):
+        if frozenset((k, j)) not in seen:
+            seen.add(frozenset((k, j)))
+            C[:, col] = pair(k, j)
+    # The products left out, v_j v_k, have zero coefficients for a rigid-body inertia.
+    v_rows = [r for r, (index, _) in enumerate(V_ROWS) if index < 3]
+    vv = max(np.abs(pair(k, j)).max() for k in v_rows for j in v_rows)
+    assert vv <= 1e-12 * (1.0 + np.abs(M).max()), "inertia without an m·I mass block"
+    return C
+
+
+def _row_matrix(rows: tuple[tuple[int, int], ...]) -> Array:
+    """The (len(rows), 6) matrix picking (and signing) standard components."""
+    S = np.zeros((len(rows), 6))
+    for r, (index, sign) in enumerate(rows):
+        S[r, index] = sign
+    return S
+
+
 def aligned(model: Model) -> AlignedModel:
     """The aligned constants of ``model`` (computed once per model, then cached)."""
     if model in _ALIGNED:
         return _ALIGNED[model]
     n = model.n_joints
+    parent = model.joint_parent
+    revolute = np.array([j.type != "prismatic" for j in model.joints])
     R = [_rotation_taking_z_to(j.axis) for j in model.joints]
     X = np.empty((n, 6, 6))
     M = np.empty((n, 6, 6))
-    for i, joint in enumerate(model.joints):
-        p = joint.parent
+    for i in range(n):
+        p = parent[i]
         R_parent = np.eye(3) if p < 0 else R[p]
         # H = R_λᵀ g_{λ(i),i}(0) Rᵢ: home pose between the aligned frames.
         H = pose(R_parent.T, np.zeros(3)) @ model.joint_home[i] @ pose(R[i], np.zeros(3))
@@ -75,11 +152,84 @@ def aligned(model: Model) -> AlignedModel:
         # Inertia in the aligned frame C'ᵢ (pose (Rᵢ, 0) in Cᵢ): Adᵀ Mᵢ Ad.
         Ad_R = adjoint(pose(R[i], np.zeros(3)))
         M[i] = Ad_R.T @ model.body_inertia[i] @ Ad_R
+
+    wr = WRENCH_ROWS
+    # Forward: rows (V̇; P_V̇, P_V; V; Q_V̇, Q_V) of the block from (V̇_λ; V_λ) of the parent's.
+    Vd_in, V_in, Q = _row_matrix(VD_ROWS), _row_matrix(V_ROWS), _row_matrix(Q_ROWS)
+    zero = np.zeros((6, 6))
+    inputs = np.block([[Vd_in, zero], [zero, V_in]])  # (V̇; V) standard -> block rows 16..27
+    outputs = np.block([[Vd_in, zero], [zero, V_in], [Q, zero[:4]], [zero[:4], Q]])
+    forward = np.zeros((n, 20, 12))
+    for i in range(n):
+        forward[i] = outputs @ np.block([[X[i], zero], [zero, X[i]]]) @ inputs.T
+    # F = [C | M] [V_k V_j; V̇]: wrench rows.
+    force = np.zeros((n, 6, len(PRODUCTS) + 6))
+    for i in range(n):
+        force[i] = np.hstack([_bias_coefficients(M[i]), M[i][wr] @ Vd_in.T])
+
+    # Wrench rows: each joint's own F (6), then a slot of 10 per child, holding the child's
+    # Adᵀ_{exp(ξθ)⁻¹} F (6) and 4 scratch rows; one slot per tree root after everything.
+    children = [[c for c in range(n) if parent[c] == i] for i in range(n)]
+    own_row, slot_row = np.zeros(n, np.int64), np.zeros(n, np.int64)
+    row = 0
+    for i in range(n):
+        own_row[i] = row
+        row += 6
+        for c in children[i]:
+            slot_row[c] = row
+            row += 10
+    for i in np.flatnonzero(parent < 0):
+        slot_row[i] = row
+        row += 10
+    tau_row = slot_row + np.where(revolute, 5, 4)
+    # Backward: slot of i in λ(i) = [I; E] [I | X̃ᵀ_c ...] (stack of i), with E the rows that
+    # a rotation by +θ multiplies by s, (−y, x) on (f_x, f_y), (m_x, m_y), or for a
+    # translation along z the rows (−f_y, f_x) that d multiplies into (m_x, m_y).
+    e = np.eye(6)
+    rotate = np.vstack([e, -e[1], e[0], -e[3], e[2]])
+    translate = np.vstack([e, -e[1], e[0]])
+    backward = []
+    for i in range(n):
+        blocks = [e]
+        for c in children[i]:
+            blocks.append(np.hstack([X[c].T[wr][:, wr], np.zeros((6, 4))]))
+        backward.append((rotate if revolute[i] else translate) @ np.hstack(blocks))
+
+    # Forward blocks: a joint's block lives until its last child has read it.
+    buffer, free, n_buffers = np.zeros(n, np.int64), [], 0
+    for i in range(n):
+        if free:
+            buffer[i] = free.pop()
+        else:
+            buffer[i], n_buffers = n_buffers, n_buffers + 1
+        p = parent[i]
+        if p >= 0 and children[p][-1] == i:
+            free.append(int(buffer[p]))
+        if not children[i]:
+            free.append(int(buffer[i]))
+
     result = AlignedModel(
-        X, M, np.array([j.type != "prismatic" for j in model.joints]), model.joint_parent
+        X, M, revolute, parent, forward, inputs, force, tuple(backward),
+        own_row, slot_row, tau_row, row, buffer, n_buffers,
     )
     _ALIGNED[model] = result
     return result
+
+
+class _Rows:
+    """The arrays of one call, (…, B) each, reused chunk after chunk (a partial last chunk
+    uses their first b columns): the inputs θ (n, B), (θ̈, θ̇) (n, 2, B), then cos θ, sin θ,
+    (θ̇, −θ̇), the forward blocks and the wrench rows."""
+
+    def __init__(self, am: AlignedModel, B: int):
+        n = len(am.parent)
+        self.theta = np.empty((n, B))
+        self.rates = np.empty((n, 2, B))
+        self.c, self.s = np.empty((n, B)), np.empty((n, B))
+        self.rates_j = np.empty((n, 2, 1, B))
+        self.blocks = np.empty((am.n_buffers, 36, B))
+        self.F = np.empty((am.n_rows, B))
+        self.t = np.empty((2, 2, B))
 
 
 def joint_forces_aligned(
@@ -92,16 +242,17 @@ def joint_forces_aligned(
     """τ (N, n) of every moving joint, for theta, theta_d, theta_dd (N, n) and V̇₀ (6,)
     (V₀ = 0), chunk by chunk."""
     N, n = theta.shape
+    am = aligned(model)
+    Vd0 = np.asarray(base_acceleration, dtype=float)
+    ws = _Rows(am, min(CHUNK, N))
     tau = np.empty((N, n))
     for start in range(0, N, CHUNK):
-        stop = min(start + CHUNK, N)
-        tau[start:stop] = _chunk(
-            aligned(model),
-            np.ascontiguousarray(theta[start:stop].T),
-            np.ascontiguousarray(theta_d[start:stop].T),
-            np.ascontiguousarray(theta_dd[start:stop].T),
-            np.asarray(base_acceleration, dtype=float),
-        ).T
+        rows = slice(start, min(start + CHUNK, N))
+        b = rows.stop - start
+        ws.theta[:, :b] = theta[rows].T
+        ws.rates[:, 0, :b] = theta_dd[rows].T
+        ws.rates[:, 1, :b] = theta_d[rows].T
+        tau[rows] = _chunk(am, ws, b, Vd0).T
     return tau
 
 
@@ -111,108 +262,98 @@ def inverse_dynamics_aligned(
     """τ (N, nq) in coordinates for q, qd, qdd (N, nq), chunk by chunk from the coordinates
     on, so that the extra memory is a few chunks whatever N is."""
     N = q.shape[0]
+    am = aligned(model)
+    Vd0 = np.asarray(base_acceleration, dtype=float)
+    coordinate, multiplier = model.joint_coordinate, model.joint_multiplier[:, None]
+    offset = model.joint_offset[:, None]
+    # τ_q = Sᵀ τ: each coordinate's force plus multiplier × the force of its mimic joints.
+    S_T = model.coordinate_matrix.T
+    ws = _Rows(am, min(CHUNK, N))
     tau = np.empty((N, model.nq))
     for start in range(0, N, CHUNK):
         rows = slice(start, min(start + CHUNK, N))
-        theta = model.joint_positions(q[rows])
-        theta_d, theta_dd = model.joint_rates(qd[rows]), model.joint_rates(qdd[rows])
-        tau[rows] = model.coordinate_forces(
-            joint_forces_aligned(model, theta, theta_d, theta_dd, base_acceleration)
-        )
+        b = rows.stop - start
+        # θ = m q + offset, θ̇ = m q̇, θ̈ = m q̈, as (n, b) rows.
+        theta, theta_dd, theta_d = ws.theta[:, :b], ws.rates[:, 0, :b], ws.rates[:, 1, :b]
+        np.take(q[rows].T, coordinate, axis=0, out=theta)
+        np.multiply(theta, multiplier, out=theta)
+        np.add(theta, offset, out=theta)
+        np.take(qd[rows].T, coordinate, axis=0, out=theta_d)
+        np.multiply(theta_d, multiplier, out=theta_d)
+        np.take(qdd[rows].T, coordinate, axis=0, out=theta_dd)
+        np.multiply(theta_dd, multiplier, out=theta_dd)
+        np.matmul(S_T, _chunk(am, ws, b, Vd0), out=tau[rows].T)
     return tau
 
 
-def _chunk(am: AlignedModel, theta: Array, theta_d: Array, theta_dd: Array, Vd0: Array) -> Array:
-    """The recursion on one chunk. Every array is (components, samples); the twist and its
-    derivative travel together as W (6, 2, B) = (V, V̇), so that one matrix product moves
-    both."""
-    n, B = theta.shape
-    c, s = np.cos(theta), np.sin(theta)
-    W_all: list[Array] = [np.empty(0)] * n
-    F: list[Array] = [np.empty(0)] * n
-    tau = np.empty((n, B))
+def _chunk(am: AlignedModel, ws: _Rows, B: int, Vd0: Array) -> Array:
+    """The recursion on the first B samples of ``ws`` (θ, (θ̈, θ̇) filled in) -> τ (n, B).
+
+    Joint i's forward block Z (36, B) holds the rows listed at ``VD_ROWS`` (module top)."""
+    n = len(am.parent)
+    theta, rates = ws.theta[:, :B], ws.rates[..., :B]
+    c, s = np.cos(theta, out=ws.c[:, :B]), np.sin(theta, out=ws.s[:, :B])
+    # (θ̇, −θ̇) for the bias term
+    rates_j = ws.rates_j[..., :B]
+    np.copyto(rates_j[:, 0, 0], rates[:, 1])
+    np.negative(rates[:, 1], out=rates_j[:, 1, 0])
+    blocks, F, t = ws.blocks[..., :B], ws.F[:, :B], ws.t[..., :B]
+    # (V̇₀; V₀) = ((−g, 0); 0) in the block's rows
+    base = np.concatenate([Vd0, np.zeros(6)])
 
     # Forward recursion: Vᵢ = Ad_{g⁻¹} V_λ + ξ θ̇, V̇ᵢ = ξ θ̈ + Ad_{g⁻¹} V̇_λ − ad_{ξθ̇} Ad_{g⁻¹} V_λ,
-    # with Ad_{g⁻¹} = Ad_{exp(ξθ)⁻¹} Ad_{H⁻¹}.
+    # with Ad_{g⁻¹} = Ad_{exp(ξθ)⁻¹} Ad_{H⁻¹}; then Fᵢ = Mᵢ V̇ᵢ − adᵀ_{Vᵢ} Mᵢ Vᵢ.
     for i in range(n):
         p = am.parent[i]
-        W = np.empty((6, 2, B))
+        Z = blocks[am.buffer[i]]
+        # (V̇, V; Q) = [X; J X] (V̇_λ, V_λ) (rows 16..35)
         if p < 0:
-            W[:, 0] = 0.0  # V₀ = 0
-            W[:, 1] = (am.X[i] @ Vd0)[:, None]
+            Z[16:36] = (am.forward[i] @ am.inputs @ base)[:, None]
         else:
-            np.matmul(am.X[i], W_all[p].reshape(6, 2 * B), out=W.reshape(6, 2 * B))
+            np.matmul(am.forward[i], blocks[am.buffer[p]][16:28], out=Z[16:36])
         if am.revolute[i]:
-            _rotate_minus(W, c[i], s[i])
+            # Ad_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (y, −x) on the xy rows P of V̇ and V.
+            np.multiply(Z[18:26], c[i], out=Z[18:26])
+            np.multiply(Z[28:36], s[i], out=Z[28:36])
+            np.add(Z[18:26], Z[28:36], out=Z[18:26])
+            # + ξ (θ̈, θ̇) on the ω_z rows.
+            np.add(Z[16:27:10], rates[i], out=Z[16:27:10])
+            # − ad_{e_z θ̇} V = θ̇ (y, −x) on both 3-vectors: (V̇_x, V̇_y) += θ̇ (V_y, −V_x).
+            np.multiply(Z[22:26].reshape(2, 2, B)[::-1], rates_j[i], out=t)
+            np.add(Z[18:22].reshape(2, 2, B), t, out=Z[18:22].reshape(2, 2, B))
         else:
-            _translate_minus(W, theta[i])
-        V, Vd = W[:, 0], W[:, 1]
-        td = theta_d[i]
-        # − ad_{e_k θ̇} Ad_{g⁻¹} V_λ: for ω-type e_z, −θ̇ (e_z × v, e_z × ω); v-type, −θ̇ (e_z × ω, 0).
-        if am.revolute[i]:
-            Vd[0] += td * V[1]
-            Vd[1] -= td * V[0]
-            Vd[3] += td * V[4]
-            Vd[4] -= td * V[3]
-            k = 5
-        else:
-            Vd[0] += td * V[4]
-            Vd[1] -= td * V[3]
-            k = 2
-        Vd[k] += theta_dd[i]
-        V[k] += td
-        W_all[i] = W
-        # Fᵢ = Mᵢ V̇ᵢ − adᵀ_{Vᵢ} Mᵢ Vᵢ, with −adᵀ_V (f, m) = (ω × f, v × f + ω × m).
-        MW = (am.M[i] @ W.reshape(6, 2 * B)).reshape(6, 2, B)
-        h, Fi = MW[:, 0], np.ascontiguousarray(MW[:, 1])
-        Fi[0:3] += _cross(V[3:6], h[0:3])
-        Fi[3:6] += _cross(V[0:3], h[0:3]) + _cross(V[3:6], h[3:6])
-        F[i] = Fi
+            # Ad_{Tz(d)⁻¹}: v ← v − d e_z × ω, (v_x, v_y) += d (ω_y, −ω_x), on V̇ and V.
+            np.multiply(Z[28:36:2], theta[i], out=Z[28:36:2])
+            np.add(Z[19:26:2], Z[28:36:2], out=Z[19:26:2])
+            # + ξ (θ̈, θ̇) on the v_z rows.
+            np.add(Z[17:28:10], rates[i], out=Z[17:28:10])
+            # − ad_{e_z θ̇} V = −θ̇ (e_z × ω, 0): (v̇_x, v̇_y) += θ̇ (ω_y, −ω_x).
+            np.multiply(Z[24:21:-2], rates_j[i, :, 0], out=t[0])
+            np.add(Z[19:22:2], t[0], out=Z[19:22:2])
+        # Products V_k V_j (rows 0..15), then Fᵢ = [Cᵢ | Mᵢ] [V_k V_j; V̇ᵢ].
+        V = Z[22:28]
+        np.multiply(V, V[0], out=Z[0:6])
+        np.multiply(V[1:], V[2], out=Z[6:11])
+        np.multiply(V[1:], V[4], out=Z[11:16])
+        np.matmul(am.force[i], Z[0:22], out=F[am.own_row[i] : am.own_row[i] + 6])
 
-    # Backward recursion: τᵢ = ξᵢᵀ Fᵢ; F_λ += Adᵀ_{H⁻¹} Adᵀ_{exp(ξθ)⁻¹} Fᵢ.
+    # Backward recursion: τᵢ = ξᵢᵀ Fᵢ, F_λ += Adᵀ_{H⁻¹} Adᵀ_{exp(ξθ)⁻¹} Fᵢ. The slot of i in λ(i)
+    # gets [I; E] Fᵢ with Fᵢ = [I | X̃ᵀ_c ...] (own F; children's slots), then the rotation.
     for i in reversed(range(n)):
-        Fi = F[i]
-        tau[i] = Fi[5] if am.revolute[i] else Fi[2]
-        p = am.parent[i]
-        if p >= 0:
-            if am.revolute[i]:
-                _rotate_plus(Fi, c[i], s[i])
-            else:
-                _translate_plus_wrench(Fi, theta[i])
-            F[p] += am.X[i].T @ Fi
-    return tau
-
-
-def _cross(a: Array, b: Array) -> Array:
-    """a × b for (3, B) component rows."""
-    return np.stack(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
-
-
-def _rotate_minus(W: Array, c: Array, s: Array) -> None:
-    """W ← Ad_{Rz(θ)⁻¹} W in place: both 3-vectors turned by Rz(−θ)."""
-    for k in (0, 3):
-        x, y = W[k].copy(), W[k + 1]
-        W[k] = c * x + s * y
-        W[k + 1] = c * y - s * x
-
-
-def _rotate_plus(F: Array, c: Array, s: Array) -> None:
-    """F ← Adᵀ_{Rz(θ)⁻¹} F in place: both 3-vectors turned by Rz(θ)."""
-    for k in (0, 3):
-        x, y = F[k].copy(), F[k + 1]
-        F[k] = c * x - s * y
-        F[k + 1] = s * x + c * y
-
-
-def _translate_minus(W: Array, d: Array) -> None:
-    """W ← Ad_{Tz(d)⁻¹} W in place: v ← v − (d e_z) × ω."""
-    W[0] += d * W[4]
-    W[1] -= d * W[3]
-
-
-def _translate_plus_wrench(F: Array, d: Array) -> None:
-    """F ← Adᵀ_{Tz(d)⁻¹} F in place: m ← m + (d e_z) × f."""
-    F[3] -= d * F[1]
-    F[4] += d * F[0]
+        K = am.backward[i]
+        stack = F[am.own_row[i] : am.own_row[i] + K.shape[1]]
+        Y = F[am.slot_row[i] : am.slot_row[i] + K.shape[0]]
+        np.matmul(K, stack, out=Y)
+        if am.parent[i] < 0:
+            continue  # only τ (a z row, which the rotation leaves alone) is needed
+        if am.revolute[i]:
+            # Adᵀ_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (−y, x) on f and m.
+            np.multiply(Y[0:4], c[i], out=Y[0:4])
+            np.multiply(Y[6:10], s[i], out=Y[6:10])
+            np.add(Y[0:4], Y[6:10], out=Y[0:4])
+        else:
+            # Adᵀ_{Tz(d)⁻¹}: m ← m + d e_z × f, i.e. (m_x, m_y) += d (−f_y, f_x).
+            np.multiply(Y[6:8], theta[i], out=Y[6:8])
+            np.add(Y[2:4], Y[6:8], out=Y[2:4])
+    # τᵢ: the m_z (revolute) or f_z (prismatic) row of Fᵢ.
+    return F[am.tau_row]
