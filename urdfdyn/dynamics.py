@@ -8,6 +8,7 @@ joints of the tree.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -15,6 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import SingularMassMatrixError, TrajectoryError
 from .fast import inverse_dynamics_aligned
+from .fast_small import inverse_dynamics_small
 from .kinematics import forward_pass
 from .model import Model
 from .spatial import Ad_inv_T_wrench, ad_T
@@ -23,6 +25,11 @@ Array = NDArray[np.float64]
 
 GRAVITY = (0.0, 0.0, -9.81)
 """Default gravity in the root link frame, m/s²."""
+
+SMALL_BATCH = 16
+"""Up to this many samples, inverse dynamics takes the all-joints-at-once path
+(:mod:`urdfdyn.fast_small`), whose cost is a fixed few dozen numpy calls; above, the chunked
+recursion (:mod:`urdfdyn.fast`), whose cost per sample is lower."""
 
 
 def inverse_dynamics(
@@ -57,10 +64,13 @@ def inverse_dynamics(
     q, qd, qdd = batch_states(model, q=q, qd=qd, qdd=qdd)
     Vd0 = base_acceleration(gravity)
     if tool_wrenches is None:
-        # The same recursion arranged for throughput, chunk by chunk (urdfdyn.fast).
         shape = q.shape
-        n_samples = int(np.prod(shape[:-1], dtype=np.int64))
+        n_samples = math.prod(shape[:-1])
         flat = [np.reshape(a, (n_samples, model.nq)) for a in (q, qd, qdd)]
+        if n_samples <= SMALL_BATCH:
+            # The same equations over all joints at once, in the root frame (urdfdyn.fast_small).
+            return inverse_dynamics_small(model, *flat, Vd0).reshape(shape)
+        # The same recursion arranged for throughput, chunk by chunk (urdfdyn.fast).
         return inverse_dynamics_aligned(model, *flat, Vd0).reshape(shape)
     tau = joint_forces(
         model,
@@ -74,11 +84,18 @@ def inverse_dynamics(
 
 
 def base_acceleration(gravity: ArrayLike) -> Array:
-    """V̇₀ = (−g, 0): the base accelerating upward at g stands in for gravity (SPEC §3)."""
+    """V̇₀ = (−g, 0): the base accelerating upward at g stands in for gravity (SPEC §3).
+    (For the default ``GRAVITY`` a shared read-only array.)"""
+    if gravity is GRAVITY:
+        return _BASE_ACCELERATION
     g = np.asarray(gravity, dtype=float)
     if g.shape != (3,) or not np.all(np.isfinite(g)):
         raise ValueError(f"gravity must be 3 finite numbers, got {gravity!r}")
     return np.concatenate([-g, np.zeros(3)])
+
+
+_BASE_ACCELERATION = np.array([0.0, 0.0, 9.81, 0.0, 0.0, 0.0])
+_BASE_ACCELERATION.flags.writeable = False
 
 
 def joint_forces(
@@ -195,6 +212,18 @@ def batch_states(model: Model, **arrays: ArrayLike) -> list[Array]:
     Raises :class:`~urdfdyn.errors.TrajectoryError` naming the argument for a wrong last
     dimension or a non-finite value (and the first bad sample of a batch).
     """
+    out = [np.asarray(value, dtype=float) for value in arrays.values()]
+    shape = out[0].shape
+    if shape and shape[-1] == model.nq and all(a.shape == shape for a in out):
+        # The usual case, one shape: a sum of finite numbers is finite unless it overflows,
+        # and any inf or nan makes it non-finite; only then are the entries looked at.
+        if math.isfinite(sum(float(np.add.reduce(a, axis=None)) for a in out)):
+            return out
+    return _checked_states(model, arrays)
+
+
+def _checked_states(model: Model, arrays: Mapping[str, ArrayLike]) -> list[Array]:
+    """batch_states, array by array, with the error for the first bad one."""
     out = []
     for name, value in arrays.items():
         a = np.asarray(value, dtype=float)
