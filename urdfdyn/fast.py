@@ -42,6 +42,12 @@ Array = NDArray[np.float64]
 CHUNK = 1024
 """Samples per chunk (about a thousand keep each joint's rows in the 2 MB L2 cache)."""
 
+SINGLE_THREAD_PRODUCT = 65536 * 4
+"""OpenBLAS computes a matrix product m×k by k×n on one thread while m·n·k is at most this
+(its SMP threshold); above, it starts threads, which on a busy machine wait for a core and
+cost more than they save on products this small. Every product here stays below: a chunk
+has at most 262144 / (20 · 12) = 1092 samples, and larger products are split by columns."""
+
 # Rows of a joint's forward block Z (36, B), by (twist, standard (v, ω) index, sign):
 #   0..15  products ω_k V_j (``PRODUCTS``), then the 21 rows (products; V̇) are contiguous
 #   16..21 V̇ as (ω_z, v_z; ω_x, v_x, ω_y, v_y)      22..27 V as (ω_x, v_x, ω_y, v_y; ω_z, v_z)
@@ -232,6 +238,12 @@ class _Rows:
         self.t = np.empty((2, 2, B))
 
 
+def _chunk_size(N: int) -> int:
+    """Samples per chunk for N samples: ``CHUNK``, at most the single-thread bound of the
+    forward product (20 × 12), at least 1."""
+    return max(1, min(CHUNK, SINGLE_THREAD_PRODUCT // (20 * 12), N))
+
+
 def joint_forces_aligned(
     model: Model,
     theta: Array,
@@ -244,15 +256,17 @@ def joint_forces_aligned(
     N, n = theta.shape
     am = aligned(model)
     Vd0 = np.asarray(base_acceleration, dtype=float)
-    ws = _Rows(am, min(CHUNK, N))
+    size = _chunk_size(N)
+    ws = _Rows(am, size)
     tau = np.empty((N, n))
-    for start in range(0, N, CHUNK):
-        rows = slice(start, min(start + CHUNK, N))
+    for start in range(0, N, size):
+        rows = slice(start, min(start + size, N))
         b = rows.stop - start
         ws.theta[:, :b] = theta[rows].T
         ws.rates[:, 0, :b] = theta_dd[rows].T
         ws.rates[:, 1, :b] = theta_d[rows].T
-        tau[rows] = _chunk(am, ws, b, Vd0).T
+        F = _chunk(am, ws, b, Vd0)
+        tau[rows] = F[am.tau_row].T
     return tau
 
 
@@ -266,33 +280,69 @@ def inverse_dynamics_aligned(
     Vd0 = np.asarray(base_acceleration, dtype=float)
     coordinate, multiplier = model.joint_coordinate, model.joint_multiplier[:, None]
     offset = model.joint_offset[:, None]
-    # τ_q = Sᵀ τ: each coordinate's force plus multiplier × the force of its mimic joints.
-    S_T = model.coordinate_matrix.T
-    ws = _Rows(am, min(CHUNK, N))
+    identity_map = np.array_equal(coordinate, np.arange(model.nq))
+    unit, no_offset = bool(np.all(multiplier == 1.0)), not np.any(offset)
+    # τ_q = Sᵀ τ: each coordinate's own joint force (rows), plus multiplier × the force of
+    # every joint that mimics it.
+    own = np.array([j.coordinate >= 0 for j in model.joints], dtype=bool)
+    own_rows = am.tau_row[own]
+    mimics = [
+        (int(coordinate[i]), float(model.joint_multiplier[i]), int(am.tau_row[i]))
+        for i in np.flatnonzero(~own)
+    ]
+    size = _chunk_size(N)
+    ws = _Rows(am, size)
     tau = np.empty((N, model.nq))
-    for start in range(0, N, CHUNK):
-        rows = slice(start, min(start + CHUNK, N))
+    for start in range(0, N, size):
+        rows = slice(start, min(start + size, N))
         b = rows.stop - start
         # θ = m q + offset, θ̇ = m q̇, θ̈ = m q̈, as (n, b) rows.
         theta, theta_dd, theta_d = ws.theta[:, :b], ws.rates[:, 0, :b], ws.rates[:, 1, :b]
-        np.take(q[rows].T, coordinate, axis=0, out=theta)
-        np.multiply(theta, multiplier, out=theta)
-        np.add(theta, offset, out=theta)
-        np.take(qd[rows].T, coordinate, axis=0, out=theta_d)
-        np.multiply(theta_d, multiplier, out=theta_d)
-        np.take(qdd[rows].T, coordinate, axis=0, out=theta_dd)
-        np.multiply(theta_dd, multiplier, out=theta_dd)
-        np.matmul(S_T, _chunk(am, ws, b, Vd0), out=tau[rows].T)
+        for x, x_q in ((theta, q), (theta_d, qd), (theta_dd, qdd)):
+            if identity_map:
+                np.copyto(x, x_q[rows].T)
+            else:
+                np.take(x_q[rows].T, coordinate, axis=0, out=x)
+            if not unit:
+                np.multiply(x, multiplier, out=x)
+        if not no_offset:
+            np.add(theta, offset, out=theta)
+        F = _chunk(am, ws, b, Vd0)
+        tau_q = F[own_rows]
+        for k, m, row in mimics:
+            tau_q[k] += m * F[row]
+        tau[rows] = tau_q.T
     return tau
 
 
+def _product(A: Array, X: Array, out: Array) -> None:
+    """out = A X, by column blocks that OpenBLAS computes on one thread."""
+    step = max(1, SINGLE_THREAD_PRODUCT // (A.shape[0] * A.shape[1]))
+    if X.shape[-1] <= step:
+        np.matmul(A, X, out=out)
+        return
+    for j in range(0, X.shape[-1], step):
+        np.matmul(A, X[:, j : j + step], out=out[:, j : j + step])
+
+
 def _chunk(am: AlignedModel, ws: _Rows, B: int, Vd0: Array) -> Array:
-    """The recursion on the first B samples of ``ws`` (θ, (θ̈, θ̇) filled in) -> τ (n, B).
+    """The recursion on the first B samples of ``ws`` (θ, (θ̈, θ̇) filled in) -> the wrench
+    rows F (n_rows, B), in which row ``tau_row[i]`` is τᵢ.
 
     Joint i's forward block Z (36, B) holds the rows listed at ``VD_ROWS`` (module top)."""
     n = len(am.parent)
     theta, rates = ws.theta[:, :B], ws.rates[..., :B]
-    c, s = np.cos(theta, out=ws.c[:, :B]), np.sin(theta, out=ws.s[:, :B])
+    # cos θ, sin θ from t = tan(θ/2) (one vectorized transcendental instead of two):
+    # s = 2t / (1 + t²), c = (1 − t²) / (1 + t²) = 1 − t² · 2 / (1 + t²)
+    c, s = ws.c[:, :B], ws.s[:, :B]
+    np.multiply(theta, 0.5, out=s)
+    np.tan(s, out=s)
+    np.multiply(s, s, out=c)
+    t2 = np.add(c, 1.0)
+    np.divide(2.0, t2, out=t2)
+    np.multiply(s, t2, out=s)
+    np.multiply(c, t2, out=c)
+    np.subtract(1.0, c, out=c)
     # (θ̇, −θ̇) for the bias term
     rates_j = ws.rates_j[..., :B]
     np.copyto(rates_j[:, 0, 0], rates[:, 1])
@@ -335,7 +385,7 @@ def _chunk(am: AlignedModel, ws: _Rows, B: int, Vd0: Array) -> Array:
         np.multiply(V, V[0], out=Z[0:6])
         np.multiply(V[1:], V[2], out=Z[6:11])
         np.multiply(V[1:], V[4], out=Z[11:16])
-        np.matmul(am.force[i], Z[0:22], out=F[am.own_row[i] : am.own_row[i] + 6])
+        _product(am.force[i], Z[0:22], F[am.own_row[i] : am.own_row[i] + 6])
 
     # Backward recursion: τᵢ = ξᵢᵀ Fᵢ, F_λ += Adᵀ_{H⁻¹} Adᵀ_{exp(ξθ)⁻¹} Fᵢ. The slot of i in λ(i)
     # gets [I; E] Fᵢ with Fᵢ = [I | X̃ᵀ_c ...] (own F; children's slots), then the rotation.
@@ -343,7 +393,7 @@ def _chunk(am: AlignedModel, ws: _Rows, B: int, Vd0: Array) -> Array:
         K = am.backward[i]
         stack = F[am.own_row[i] : am.own_row[i] + K.shape[1]]
         Y = F[am.slot_row[i] : am.slot_row[i] + K.shape[0]]
-        np.matmul(K, stack, out=Y)
+        _product(K, stack, Y)
         if am.parent[i] < 0:
             continue  # only τ (a z row, which the rotation leaves alone) is needed
         if am.revolute[i]:
@@ -355,5 +405,5 @@ def _chunk(am: AlignedModel, ws: _Rows, B: int, Vd0: Array) -> Array:
             # Adᵀ_{Tz(d)⁻¹}: m ← m + d e_z × f, i.e. (m_x, m_y) += d (−f_y, f_x).
             np.multiply(Y[6:8], theta[i], out=Y[6:8])
             np.add(Y[2:4], Y[6:8], out=Y[2:4])
-    # τᵢ: the m_z (revolute) or f_z (prismatic) row of Fᵢ.
-    return F[am.tau_row]
+    # τᵢ is the m_z (revolute) or f_z (prismatic) row am.tau_row[i] of F.
+    return F
