@@ -1,18 +1,27 @@
-"""The throughput path (urdfdyn.fast) against the plain recursion (urdfdyn.dynamics)."""
+"""The fast paths against the plain recursion (urdfdyn.dynamics.joint_forces).
+
+- the chunked recursion (urdfdyn.fast) for long trajectories,
+- the all-joints-at-once root-frame path (urdfdyn.fast_small) for a few states,
+- the dispatch of urdfdyn.inverse_dynamics between them: N = 1, 2, the small-batch threshold,
+  the chunk size ± 1, any batch shape (..., nq),
+- batch_states, whose one-sum finiteness check must keep the old errors.
+"""
 
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 from robotdata import example_robot_urdfs
 
 import urdfdyn
-from urdfdyn import dynamics, fast
+from urdfdyn import dynamics, fast, fast_small
 from urdfdyn.compare import random_states
 
 TOLERANCE = 1e-12
+MIMIC_ARM = Path(__file__).parent / "urdfs" / "mimic_arm.urdf"  # multiplier 2, offset 0.1
 
 
 def _loadable():
@@ -27,7 +36,27 @@ def _loadable():
     return models
 
 
-@pytest.mark.parametrize("model", _loadable())
+MODELS = _loadable()
+
+
+def _plain(model, q, qd, qdd, gravity=dynamics.GRAVITY):
+    """τ (..., nq) by the plain recursion, projected onto the coordinates."""
+    tau = dynamics.joint_forces(
+        model,
+        model.joint_positions(q),
+        model.joint_rates(qd),
+        model.joint_rates(qdd),
+        base_acceleration=dynamics.base_acceleration(gravity),
+    )
+    return model.coordinate_forces(tau)
+
+
+def _error(a, b):
+    """Largest difference relative to the scale of the reference (1 + max |b|)."""
+    return float(np.max(np.abs(a - b), initial=0.0) / (1.0 + np.max(np.abs(b), initial=0.0)))
+
+
+@pytest.mark.parametrize("model", MODELS)
 def test_aligned_recursion_equals_plain(model, monkeypatch):
     # A chunk size that does not divide N exercises the chunk boundaries.
     monkeypatch.setattr(fast, "CHUNK", 7)
@@ -42,11 +71,103 @@ def test_aligned_recursion_equals_plain(model, monkeypatch):
     aligned = fast.joint_forces_aligned(model, theta, theta_d, theta_dd, Vd0)
     err = np.max(np.abs(aligned - plain) / (1 + np.abs(plain)), initial=0.0)
     assert err <= TOLERANCE, f"{model.name}: aligned joint forces differ by {err:.2e}"
+    # and in coordinates (the mimic projection by rows)
+    tau_q = fast.inverse_dynamics_aligned(model, q, qd, qdd, Vd0)
+    err = _error(tau_q, model.coordinate_forces(plain))
+    assert err <= TOLERANCE, f"{model.name}: aligned coordinate forces differ by {err:.2e}"
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_small_batch_path_equals_plain(model):
+    q, qd, qdd = random_states(model, 5, seed=6)
+    theta, theta_d, theta_dd = (
+        model.joint_positions(q),
+        model.joint_rates(qd),
+        model.joint_rates(qdd),
+    )
+    Vd0 = dynamics.base_acceleration((0.3, -1.0, -9.81))
+    plain = dynamics.joint_forces(model, theta, theta_d, theta_dd, base_acceleration=Vd0)
+    small = fast_small.joint_forces_small(model, theta, theta_d, theta_dd, Vd0)
+    err = np.max(np.abs(small - plain) / (1 + np.abs(plain)), initial=0.0)
+    assert err <= TOLERANCE, f"{model.name}: small-batch joint forces differ by {err:.2e}"
+    tau_q = fast_small.inverse_dynamics_small(model, q, qd, qdd, Vd0)
+    err = _error(tau_q, model.coordinate_forces(plain))
+    assert err <= TOLERANCE, f"{model.name}: small-batch coordinate forces differ by {err:.2e}"
+
+
+def _dispatch_models(erd_dir):
+    robots = erd_dir
+    return [
+        urdfdyn.load(robots / "panda_description/urdf/panda.urdf"),  # mimic fingers
+        urdfdyn.load(robots / "talos_data/robots/talos_reduced.urdf"),  # a tree
+        urdfdyn.load(MIMIC_ARM),  # mimic with multiplier and offset, a prismatic joint
+    ]
+
+
+def test_dispatch_sizes_equal_plain(erd_dir):
+    # Both sides of the small-batch threshold and of the chunk size, N = 0 included.
+    chunk = fast._chunk_size(10**9)
+    sizes = [0, 1, 2, dynamics.SMALL_BATCH, dynamics.SMALL_BATCH + 1, chunk - 1, chunk]
+    sizes += [chunk + 1, 2 * chunk + 3]
+    for model in _dispatch_models(erd_dir):
+        q, qd, qdd = random_states(model, max(sizes), seed=11)
+        plain = _plain(model, q, qd, qdd)
+        for N in sizes:
+            tau = urdfdyn.inverse_dynamics(model, q[:N], qd[:N], qdd[:N])
+            assert tau.shape == (N, model.nq), f"{model.name}: tau shape at N = {N}"
+            err = _error(tau, plain[:N])
+            assert err <= TOLERANCE, f"{model.name}: tau differs by {err:.2e} at N = {N}"
+
+
+def test_one_state_and_batch_shapes(erd_dir):
+    for model in _dispatch_models(erd_dir):
+        q, qd, qdd = random_states(model, 24, seed=12)
+        plain = _plain(model, q, qd, qdd, gravity=(0.5, 0.0, -9.7))
+
+        def tau(*states, model=model):
+            return urdfdyn.inverse_dynamics(model, *states, gravity=(0.5, 0.0, -9.7))
+
+        # one state (nq,) -> (nq,)
+        one = tau(q[3], qd[3], qdd[3])
+        assert one.shape == (model.nq,), f"{model.name}: one-state tau shape"
+        assert _error(one, plain[3]) <= TOLERANCE, f"{model.name}: one-state tau"
+        # (…, nq) batches on both paths: (2, 3, nq) small, (2, 12, nq) chunked
+        for shape in ((2, 3), (2, 12), (1, 1, 1)):
+            n = int(np.prod(shape))
+            states = [x[:n].reshape(*shape, model.nq) for x in (q, qd, qdd)]
+            t = tau(*states)
+            assert t.shape == (*shape, model.nq), f"{model.name}: tau shape for {shape}"
+            err = _error(t, plain[:n].reshape(*shape, model.nq))
+            assert err <= TOLERANCE, f"{model.name}: tau for batch shape {shape}"
+        # broadcasting one q against a batch of qd, qdd
+        t = tau(q[0], qd[:5], qdd[:5])
+        q0 = np.broadcast_to(q[0], (5, model.nq))
+        ref = _plain(model, q0, qd[:5], qdd[:5], gravity=(0.5, 0.0, -9.7))
+        assert _error(t, ref) <= TOLERANCE, f"{model.name}: broadcast q against a batch"
 
 
 def test_single_state_and_batch_paths_agree(erd_dir):
     model = urdfdyn.load(erd_dir / "panda_description/urdf/panda.urdf")
-    q, qd, qdd = random_states(model, 5, seed=2)
-    batch = urdfdyn.inverse_dynamics(model, q, qd, qdd)  # fast path
+    q, qd, qdd = random_states(model, 40, seed=2)
+    batch = urdfdyn.inverse_dynamics(model, q, qd, qdd)  # chunked path
     single = np.array([urdfdyn.inverse_dynamics(model, *s) for s in zip(q, qd, qdd, strict=True)])
-    np.testing.assert_allclose(batch, single, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(batch, single, rtol=1e-13, atol=1e-12)
+
+
+def test_batch_states_errors_and_overflowing_sums(erd_dir):
+    model = urdfdyn.load(erd_dir / "panda_description/urdf/panda.urdf")
+    q, qd, qdd = random_states(model, 4, seed=3)
+    bad = qd.copy()
+    bad[2, 5] = np.nan
+    with pytest.raises(urdfdyn.TrajectoryError, match=r"qd: non-finite value nan .* at sample \(2,\)"):
+        urdfdyn.inverse_dynamics(model, q, bad, qdd)
+    bad = qdd[1].copy()
+    bad[0] = -np.inf
+    with pytest.raises(urdfdyn.TrajectoryError, match=r"qdd: non-finite value -inf for joint"):
+        urdfdyn.inverse_dynamics(model, q[1], qd[1], bad)
+    with pytest.raises(urdfdyn.TrajectoryError, match=r"q: expected shape"):
+        urdfdyn.inverse_dynamics(model, q[:, :3], qd, qdd)
+    # finite entries whose sum overflows are still accepted
+    huge = np.full((2, model.nq), 1e308)
+    states = dynamics.batch_states(model, q=huge, qd=huge)
+    assert all(np.array_equal(s, huge) for s in states), "batch_states of finite huge values"

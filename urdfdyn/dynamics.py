@@ -66,7 +66,7 @@ def inverse_dynamics(
     if tool_wrenches is None:
         shape = q.shape
         n_samples = math.prod(shape[:-1])
-        flat = [np.reshape(a, (n_samples, model.nq)) for a in (q, qd, qdd)]
+        flat = [a.reshape(n_samples, model.nq) for a in (q, qd, qdd)]
         if n_samples <= SMALL_BATCH:
             # The same equations over all joints at once, in the root frame (urdfdyn.fast_small).
             return inverse_dynamics_small(model, *flat, Vd0).reshape(shape)
@@ -217,7 +217,9 @@ def batch_states(model: Model, **arrays: ArrayLike) -> list[Array]:
     if shape and shape[-1] == model.nq and all(a.shape == shape for a in out):
         # The usual case, one shape: a sum of finite numbers is finite unless it overflows,
         # and any inf or nan makes it non-finite; only then are the entries looked at.
-        if math.isfinite(sum(float(np.add.reduce(a, axis=None)) for a in out)):
+        with np.errstate(over="ignore", invalid="ignore"):
+            total = sum(float(np.add.reduce(a, axis=None)) for a in out)
+        if math.isfinite(total):
             return out
     return _checked_states(model, arrays)
 

@@ -49,7 +49,8 @@ class SmallModel:
     ``ancestry`` A and ``descent`` Aᵀ (n, n) as floats, ``descent_base`` [Aᵀ | 1] (n, n+1);
     ``ad_table`` (36, 6) with Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table; ``force`` (n, 6, 42) with
     F̃ = Π (M V̇ − adᵀ_V M V) = force [Ṽ̇; vec(Ṽ Ṽᵀ)]; ``coordinates`` Sᵀ (nq, n) and
-    ``offset`` (n,) of θ = q Sᵀ + offset."""
+    ``offset`` (n,) of θ = q Sᵀ + offset, ``coordinates3`` = blockdiag(Sᵀ, Sᵀ, Sᵀ) for
+    (q, q̇, q̈) at once."""
 
     local: Array
     jumps: tuple[NDArray[np.int64], ...]
@@ -60,7 +61,9 @@ class SmallModel:
     ad_table: Array
     force: Array
     coordinates: Array
+    coordinates3: Array
     offset: Array
+    has_offset: bool
 
 
 _SMALL: WeakKeyDictionary[Model, SmallModel] = WeakKeyDictionary()
@@ -120,7 +123,9 @@ def small_model(model: Model) -> SmallModel:
         ad_table=ad_table,
         force=force,
         coordinates=model.coordinate_matrix.T.copy(),
+        coordinates3=np.kron(np.eye(3), model.coordinate_matrix.T),
         offset=model.joint_offset.copy(),
+        has_offset=bool(np.any(model.joint_offset)),
     )
     _SMALL[model] = result
     return result
@@ -132,18 +137,17 @@ def inverse_dynamics_small(
     """τ (B, nq) for q, qd, qdd (B, nq) and V̇₀ (6,): coordinates in and out."""
     sm = small_model(model)
     B, n = q.shape[0], len(sm.offset)
-    # θ = q Sᵀ + offset, and b = (1, cos θ, sin θ, θ) of every joint
+    # (θ, θ̇, θ̈) = (q, q̇, q̈) Sᵀ (+ offset), as (B, 3, n)
+    joint = (np.concatenate((q, qd, qdd), axis=1) @ sm.coordinates3).reshape(B, 3, n)
+    if sm.has_offset:
+        joint[:, 0] += sm.offset
+    # b = (1, cos θ, sin θ, θ) of every joint
     basis = np.empty((B, n, 1, 4))
-    theta = basis[..., 0, 3]
-    np.matmul(q, sm.coordinates, out=theta)
-    theta += sm.offset
     basis[..., 0, 0] = 1.0
-    np.cos(theta, out=basis[..., 0, 1])
-    np.sin(theta, out=basis[..., 0, 2])
-    # (θ̇, θ̈) = (q̇, q̈) Sᵀ
-    rates = np.empty((B, n, 2, 1))
-    np.matmul(qd, sm.coordinates, out=rates[..., 0, 0])
-    np.matmul(qdd, sm.coordinates, out=rates[..., 1, 0])
+    np.cos(joint[:, 0], out=basis[..., 0, 1])
+    np.sin(joint[:, 0], out=basis[..., 0, 2])
+    basis[..., 0, 3] = joint[:, 0]
+    rates = joint[:, 1:].transpose(0, 2, 1)[..., None]  # (B, n, 2, 1)
     return _forces(sm, basis, rates, base_acceleration) @ sm.coordinates.T
 
 
@@ -168,10 +172,10 @@ def _forces(sm: SmallModel, basis: Array, rates: Array, base_acceleration: Array
     # Pᵢ = Ad_{g_{0i}} = P_λ(i) Ad_{g_{λ(i),i}}, by doubling over the ancestry
     for step, ancestor in enumerate(sm.jumps):
         old, new = P2[step % 2], P2[1 - step % 2]
-        np.matmul(old[:, ancestor], old[:, :n], out=new[:, :n])
+        np.matmul(old.take(ancestor, axis=1), old[:, :n], out=new[:, :n])
     P = P2[len(sm.jumps) % 2, :, :n]
     # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ; (S̃ θ̇, S̃ θ̈)
-    S = np.take(P.reshape(B, n * 36), sm.twist_entries, axis=1).reshape(B, n, 6)
+    S = P.reshape(B, n * 36).take(sm.twist_entries, axis=1).reshape(B, n, 6)
     S_rates = S[..., None, :] * rates
     # Ṽ^s = Aᵀ (S̃ θ̇); Ṽ̇^s = [Aᵀ | 1] (S̃ θ̈ + ad_{V^s} S̃ θ̇; V̇₀) (rows 0 and 1 of X)
     X = np.empty((B, n, 2, 6))
@@ -183,10 +187,10 @@ def _forces(sm: SmallModel, basis: Array, rates: Array, base_acceleration: Array
     np.add(Vd_terms[:, :n], S_rates[..., 1, :], out=Vd_terms[:, :n])
     np.matmul(sm.descent_base, Vd_terms, out=X[..., 1, :])
     # body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇), then the products Ṽ Ṽᵀ: z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)]
-    z = np.empty((B, n, 48, 1))
-    np.matmul(X, P, out=z[..., :12, 0].reshape(B, n, 2, 6))
-    np.multiply(z[..., :6, :], z[..., None, :6, 0], out=z[..., 12:, 0].reshape(B, n, 6, 6))
+    z = np.empty((B, n, 48))
+    np.matmul(X, P, out=z[..., :12].reshape(B, n, 2, 6))
+    np.multiply(z[..., :6, None], z[..., None, :6], out=z[..., 12:].reshape(B, n, 6, 6))
     # F̃ = force [Ṽ̇; vec(Ṽ Ṽᵀ)]; F̃^s = P F̃, carried to every ancestor: F̃^s_tot = A F̃^s
-    F_tot = sm.ancestry @ (P @ (sm.force @ z[..., 6:, :]))[..., 0]
+    F_tot = sm.ancestry @ (P @ (sm.force @ z[..., 6:, None]))[..., 0]
     # τᵢ = S̃ᵢᵀ F̃^s_tot,i
     return (S[..., None, :] @ F_tot[..., None])[..., 0, 0]
