@@ -159,7 +159,8 @@ def test_batch_states_errors_and_overflowing_sums(erd_dir):
     q, qd, qdd = random_states(model, 4, seed=3)
     bad = qd.copy()
     bad[2, 5] = np.nan
-    with pytest.raises(urdfdyn.TrajectoryError, match=r"qd: non-finite value nan .* at sample \(2,\)"):
+    message = r"qd: non-finite value nan .* at sample \(2,\)"
+    with pytest.raises(urdfdyn.TrajectoryError, match=message):
         urdfdyn.inverse_dynamics(model, q, bad, qdd)
     bad = qdd[1].copy()
     bad[0] = -np.inf
