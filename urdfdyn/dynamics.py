@@ -26,7 +26,7 @@ Array = NDArray[np.float64]
 GRAVITY = (0.0, 0.0, -9.81)
 """Default gravity in the root link frame, m/s²."""
 
-SMALL_BATCH = 16
+SMALL_BATCH = 24
 """Up to this many samples, inverse dynamics takes the all-joints-at-once path
 (:mod:`urdfdyn.fast_small`), whose cost is a fixed few dozen numpy calls; above, the chunked
 recursion (:mod:`urdfdyn.fast`), whose cost per sample is lower."""

@@ -48,17 +48,17 @@ SINGLE_THREAD_PRODUCT = 65536 * 4
 cost more than they save on products this small. Every product here stays below: a chunk
 has at most 262144 / (20 · 12) = 1092 samples, and larger products are split by columns."""
 
-# Rows of a joint's forward block Z (36, B), by (twist, standard (v, ω) index, sign):
-#   0..15  products ω_k V_j (``PRODUCTS``), then the 21 rows (products; V̇) are contiguous
-#   16..21 V̇ as (ω_z, v_z; ω_x, v_x, ω_y, v_y)      22..27 V as (ω_x, v_x, ω_y, v_y; ω_z, v_z)
-#   28..35 Q = J P for the xy rows P = 18..25, J (x, y) = (y, −x)
+# Rows of a joint's forward block Z (38, B), by (twist, standard (v, ω) index, sign):
+#   0..17  products ω_k V_j (``PRODUCTS``), then the 24 rows (products; V̇) are contiguous
+#   18..23 V̇ as (ω_z, v_z; ω_x, v_x, ω_y, v_y)      24..29 V as (ω_x, v_x, ω_y, v_y; ω_z, v_z)
+#   30..37 Q = J P for the xy rows P = 20..27, J (x, y) = (y, −x)
 # so that every step works on a contiguous range of rows.
 VD_ROWS = ((5, 1), (2, 1), (3, 1), (0, 1), (4, 1), (1, 1))
 V_ROWS = ((3, 1), (0, 1), (4, 1), (1, 1), (5, 1), (2, 1))
 Q_ROWS = ((4, 1), (1, 1), (3, -1), (0, -1))
-PRODUCTS = tuple((k, j) for k in (0, 2, 4) for j in range(0 if k == 0 else 1, 6))
+PRODUCTS = tuple((k, j) for k in (0, 2, 4) for j in range(6))
 """Products V_k V_j (indices into V's rows, k an ω row) that the bias wrench is linear in: the
-products ω ω and ω v, with ω_z ω_y twice (the products v v drop out: v × (m v) = 0)."""
+products ω ω (three of them twice) and ω v (the products v v drop out: v × (m v) = 0)."""
 WRENCH_ROWS = np.array([0, 1, 3, 4, 2, 5])
 """Wrench rows in the backward pass: (f_x, f_y, m_x, m_y, f_z, m_z)."""
 
@@ -70,7 +70,7 @@ class AlignedModel:
     ``X`` (n, 6, 6) = Ad_{H⁻¹}, ``M`` (n, 6, 6) the inertias in the aligned frames (both in
     the standard (v, ω) orders), ``revolute`` (n,) bool, ``parent`` (n,) int. The rest are the
     matrices of the chunked recursion in its row orders: ``forward`` (n, 10, 6) = [X; J X],
-    ``force`` (n, 6, 21) = [C | M] (bias coefficients of ``PRODUCTS``, inertia),
+    ``force`` (n, 6, 24) = [C | M] (bias coefficients of ``PRODUCTS``, inertia),
     ``backward`` (n arrays (10 or 8, 6 + 10 k)) = [I; E] [I | Xᵀ of the k children], and the
     layout of the wrench rows: ``own_row``, ``slot_row``, ``tau_row`` (n,), ``n_rows``;
     ``buffer`` (n,) the forward block each joint uses, ``n_buffers``."""
@@ -106,7 +106,7 @@ def _rotation_taking_z_to(a: Array) -> Array:
 
 
 def _bias_coefficients(M: Array) -> Array:
-    """C (6, 16): −adᵀ_V M V = C [V_k V_j] (``PRODUCTS``), in wrench rows."""
+    """C (6, 18): −adᵀ_V M V = C [V_k V_j] (``PRODUCTS``), in wrench rows."""
     V_index = [k for k, _ in V_ROWS]
 
     def bias(*rows: int) -> Array:
@@ -233,7 +233,7 @@ class _Rows:
         self.rates = np.empty((n, 2, B))
         self.c, self.s = np.empty((n, B)), np.empty((n, B))
         self.rates_j = np.empty((n, 2, 1, B))
-        self.blocks = np.empty((am.n_buffers, 36, B))
+        self.blocks = np.empty((am.n_buffers, 38, B))
         self.F = np.empty((am.n_rows, B))
         self.t = np.empty((2, 2, B))
 
@@ -329,7 +329,7 @@ def _chunk(am: AlignedModel, ws: _Rows, B: int, Vd0: Array) -> Array:
     """The recursion on the first B samples of ``ws`` (θ, (θ̈, θ̇) filled in) -> the wrench
     rows F (n_rows, B), in which row ``tau_row[i]`` is τᵢ.
 
-    Joint i's forward block Z (36, B) holds the rows listed at ``VD_ROWS`` (module top)."""
+    Joint i's forward block Z (38, B) holds the rows listed at ``VD_ROWS`` (module top)."""
     n = len(am.parent)
     theta, rates = ws.theta[:, :B], ws.rates[..., :B]
     # cos θ, sin θ from t = tan(θ/2) (one vectorized transcendental instead of two):
@@ -358,34 +358,32 @@ def _chunk(am: AlignedModel, ws: _Rows, B: int, Vd0: Array) -> Array:
         Z = blocks[am.buffer[i]]
         # (V̇, V; Q) = [X; J X] (V̇_λ, V_λ) (rows 16..35)
         if p < 0:
-            Z[16:36] = (am.forward[i] @ am.inputs @ base)[:, None]
+            Z[18:38] = (am.forward[i] @ am.inputs @ base)[:, None]
         else:
-            np.matmul(am.forward[i], blocks[am.buffer[p]][16:28], out=Z[16:36])
+            np.matmul(am.forward[i], blocks[am.buffer[p]][18:30], out=Z[18:38])
         if am.revolute[i]:
             # Ad_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (y, −x) on the xy rows P of V̇ and V.
-            np.multiply(Z[18:26], c[i], out=Z[18:26])
-            np.multiply(Z[28:36], s[i], out=Z[28:36])
-            np.add(Z[18:26], Z[28:36], out=Z[18:26])
+            np.multiply(Z[20:28], c[i], out=Z[20:28])
+            np.multiply(Z[30:38], s[i], out=Z[30:38])
+            np.add(Z[20:28], Z[30:38], out=Z[20:28])
             # + ξ (θ̈, θ̇) on the ω_z rows.
-            np.add(Z[16:27:10], rates[i], out=Z[16:27:10])
+            np.add(Z[18:29:10], rates[i], out=Z[18:29:10])
             # − ad_{e_z θ̇} V = θ̇ (y, −x) on both 3-vectors: (V̇_x, V̇_y) += θ̇ (V_y, −V_x).
-            np.multiply(Z[22:26].reshape(2, 2, B)[::-1], rates_j[i], out=t)
-            np.add(Z[18:22].reshape(2, 2, B), t, out=Z[18:22].reshape(2, 2, B))
+            np.multiply(Z[24:28].reshape(2, 2, B)[::-1], rates_j[i], out=t)
+            np.add(Z[20:24].reshape(2, 2, B), t, out=Z[20:24].reshape(2, 2, B))
         else:
             # Ad_{Tz(d)⁻¹}: v ← v − d e_z × ω, (v_x, v_y) += d (ω_y, −ω_x), on V̇ and V.
-            np.multiply(Z[28:36:2], theta[i], out=Z[28:36:2])
-            np.add(Z[19:26:2], Z[28:36:2], out=Z[19:26:2])
+            np.multiply(Z[30:38:2], theta[i], out=Z[30:38:2])
+            np.add(Z[21:28:2], Z[30:38:2], out=Z[21:28:2])
             # + ξ (θ̈, θ̇) on the v_z rows.
-            np.add(Z[17:28:10], rates[i], out=Z[17:28:10])
+            np.add(Z[19:30:10], rates[i], out=Z[19:30:10])
             # − ad_{e_z θ̇} V = −θ̇ (e_z × ω, 0): (v̇_x, v̇_y) += θ̇ (ω_y, −ω_x).
-            np.multiply(Z[24:21:-2], rates_j[i, :, 0], out=t[0])
-            np.add(Z[19:22:2], t[0], out=Z[19:22:2])
-        # Products V_k V_j (rows 0..15), then Fᵢ = [Cᵢ | Mᵢ] [V_k V_j; V̇ᵢ].
-        V = Z[22:28]
-        np.multiply(V, V[0], out=Z[0:6])
-        np.multiply(V[1:], V[2], out=Z[6:11])
-        np.multiply(V[1:], V[4], out=Z[11:16])
-        _product(am.force[i], Z[0:22], F[am.own_row[i] : am.own_row[i] + 6])
+            np.multiply(Z[26:23:-2], rates_j[i, :, 0], out=t[0])
+            np.add(Z[21:24:2], t[0], out=Z[21:24:2])
+        # Products ω_k V_j (rows 0..17), then Fᵢ = [Cᵢ | Mᵢ] [ω_k V_j; V̇ᵢ].
+        V = Z[24:30]
+        np.multiply(V[0:5:2, None], V, out=Z[0:18].reshape(3, 6, B))
+        _product(am.force[i], Z[0:24], F[am.own_row[i] : am.own_row[i] + 6])
 
     # Backward recursion: τᵢ = ξᵢᵀ Fᵢ, F_λ += Adᵀ_{H⁻¹} Adᵀ_{exp(ξθ)⁻¹} Fᵢ. The slot of i in λ(i)
     # gets [I; E] Fᵢ with Fᵢ = [I | X̃ᵀ_c ...] (own F; children's slots), then the rotation.
