@@ -172,3 +172,15 @@ def test_batch_states_errors_and_overflowing_sums(erd_dir):
     huge = np.full((2, model.nq), 1e308)
     states = dynamics.batch_states(model, q=huge, qd=huge)
     assert all(np.array_equal(s, huge) for s in states), "batch_states of finite huge values"
+
+
+def test_angles_where_tan_half_angle_is_extreme(erd_dir):
+    # cos θ, sin θ come from tan(θ/2) on the chunked path: θ = ±π (tan(θ/2) ≈ ±1.6e16),
+    # ±π/2, 0, and far-wound angles must give the same forces as cos and sin.
+    model = urdfdyn.load(erd_dir / "panda_description/urdf/panda.urdf")
+    angles = np.array([np.pi, -np.pi, np.pi / 2, -np.pi / 2, 0.0, 3 * np.pi, 1e3, -2.5e4])
+    N = dynamics.SMALL_BATCH + 8  # the chunked path
+    q = np.resize(angles, (N, model.nq))
+    _, qd, qdd = random_states(model, N, seed=13)
+    err = _error(urdfdyn.inverse_dynamics(model, q, qd, qdd), _plain(model, q, qd, qdd))
+    assert err <= TOLERANCE, f"tau at extreme half-angle tangents differs by {err:.2e}"

@@ -11,23 +11,26 @@ Same equations as :func:`urdfdyn.dynamics.joint_forces`, four changes of arrange
    planar rotations are a few vector operations on whole rows.
 3. **Constants folded into matrix products.** A rotation by θ is c·P + s·Q where P and
    Q = J P (J: (x, y) → (y, −x)) are both rows of one constant matrix product; the bias
-   wrench −adᵀ_V M V is a constant (6 × 15) matrix times the products ω_k V_j, stacked under
+   wrench −adᵀ_V M V is a constant (6 × 18) matrix times the products ω_k V_j, stacked over
    V̇ so that Fᵢ = [Cᵢ | Mᵢ] [ωV; V̇ᵢ] is one product; the backward step Adᵀ of every child
-   plus the rotation's P and Q rows is one product per joint.
+   plus the rotation's P and Q rows is one product per joint. cos θ and sin θ come from
+   tan(θ/2) (numpy vectorizes tan, not cos and sin).
 4. **Chunks.** Samples are processed in chunks of ``CHUNK`` so that the working set stays in
    cache and memory stays flat whatever N is.
 
 Joint forces are invariant under the change of frame (τᵢ = ξᵢᵀ Fᵢ in any frame), so the
 result equals the plain recursion to rounding; tests check that on every robot.
 
-Row orders inside the recursion (``TWIST_ROWS``, ``WRENCH_ROWS`` index the standard (v, ω)
-and (f, m) orders): twists as (ωx, ωy, ωz, vx, vy, vz), so that ω_k (ω_k, .., ω_z, v) are
-contiguous rows; wrenches as (fx, fy, mx, my, fz, mz), so that the rows a z-rotation turns
-come first and the joint force is row 4 (prismatic) or 5 (revolute).
+Row orders inside the recursion (``V_ROWS``, ``WRENCH_ROWS``): twists as
+(ωx, vx, ωy, vy, ωz, vz), so that the rows a z-rotation turns are the first four and the ω rows
+are every other one; wrenches as (fx, fy, mx, my, fz, mz), so that the rows a z-rotation turns
+come first and the joint force is row 4 (prismatic) or 5 (revolute). Each step of the
+recursion is then one numpy call on a range of rows (about 15 calls per joint and chunk).
 """
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from weakref import WeakKeyDictionary
 
@@ -39,21 +42,23 @@ from .spatial import ad, adjoint, inverse, pose
 
 Array = NDArray[np.float64]
 
-CHUNK = 1024
-"""Samples per chunk (about a thousand keep each joint's rows in the 2 MB L2 cache)."""
+CHUNK = 1400
+"""Samples per chunk: enough that the per-call cost of numpy is small against the work, few
+enough that a chunk's rows stay in cache (measured on the Panda and Talos: 1000 to 1600 are
+within noise of each other, 512 is 25 % slower)."""
 
 SINGLE_THREAD_PRODUCT = 65536 * 4
 """OpenBLAS computes a matrix product m×k by k×n on one thread while m·n·k is at most this
 (its SMP threshold); above, it starts threads, which on a busy machine wait for a core and
-cost more than they save on products this small. Every product here stays below: a chunk
-has at most 262144 / (20 · 12) = 1092 samples, and larger products are split by columns."""
+cost more than they save on products this small (10 to 40 rows). Products that would exceed
+it are split by columns (:func:`_product`)."""
 
 # Rows of a joint's forward block Z (38, B), by (twist, standard (v, ω) index, sign):
 #   0..17  products ω_k V_j (``PRODUCTS``), then the 24 rows (products; V̇) are contiguous
-#   18..23 V̇ as (ω_z, v_z; ω_x, v_x, ω_y, v_y)      24..29 V as (ω_x, v_x, ω_y, v_y; ω_z, v_z)
-#   30..37 Q = J P for the xy rows P = 20..27, J (x, y) = (y, −x)
-# so that every step works on a contiguous range of rows.
-VD_ROWS = ((5, 1), (2, 1), (3, 1), (0, 1), (4, 1), (1, 1))
+#   18..27 V̇ as (ω_x, v_x, ω_y, v_y, ω_z, v_z), then Q = J P of its xy rows P (first four),
+#          J (x, y) = (y, −x) on the x pair (ω_x, v_x) and the y pair (ω_y, v_y)
+#   28..37 V, the same rows
+# so that every step works on a range of rows (or two, 10 apart).
 V_ROWS = ((3, 1), (0, 1), (4, 1), (1, 1), (5, 1), (2, 1))
 Q_ROWS = ((4, 1), (1, 1), (3, -1), (0, -1))
 PRODUCTS = tuple((k, j) for k in (0, 2, 4) for j in range(6))
@@ -69,7 +74,8 @@ class AlignedModel:
 
     ``X`` (n, 6, 6) = Ad_{H⁻¹}, ``M`` (n, 6, 6) the inertias in the aligned frames (both in
     the standard (v, ω) orders), ``revolute`` (n,) bool, ``parent`` (n,) int. The rest are the
-    matrices of the chunked recursion in its row orders: ``forward`` (n, 10, 6) = [X; J X],
+    matrices of the chunked recursion in its row orders: ``forward`` (n, 10, 6) = [X; J X]
+    (for V̇ and V alike), ``inputs`` (6, 6) the standard components -> twist rows,
     ``force`` (n, 6, 24) = [C | M] (bias coefficients of ``PRODUCTS``, inertia),
     ``backward`` (n arrays (10 or 8, 6 + 10 k)) = [I; E] [I | Xᵀ of the k children], and the
     layout of the wrench rows: ``own_row``, ``slot_row``, ``tau_row`` (n,), ``n_rows``;
@@ -160,14 +166,13 @@ def aligned(model: Model) -> AlignedModel:
         M[i] = Ad_R.T @ model.body_inertia[i] @ Ad_R
 
     wr = WRENCH_ROWS
-    # Forward: rows (V̇; P_V̇, P_V; V; Q_V̇, Q_V) of the block from (V̇_λ; V_λ) of the parent's.
-    Vd_in, V_in, Q = _row_matrix(VD_ROWS), _row_matrix(V_ROWS), _row_matrix(Q_ROWS)
-    zero = np.zeros((6, 6))
-    inputs = np.block([[Vd_in, zero], [zero, V_in]])  # (V̇; V) standard -> block rows 16..27
-    outputs = np.block([[Vd_in, zero], [zero, V_in], [Q, zero[:4]], [zero[:4], Q]])
-    forward = np.zeros((n, 20, 12))
+    # Forward: [X; J X] in the block's rows, for V̇ and V alike.
+    V_in, Q = _row_matrix(V_ROWS), _row_matrix(Q_ROWS)
+    rows = np.vstack([V_in, Q])
+    forward = np.zeros((n, 10, 6))
     for i in range(n):
-        forward[i] = outputs @ np.block([[X[i], zero], [zero, X[i]]]) @ inputs.T
+        forward[i] = rows @ X[i] @ V_in.T
+    Vd_in = V_in
     # F = [C | M] [V_k V_j; V̇]: wrench rows.
     force = np.zeros((n, 6, len(PRODUCTS) + 6))
     for i in range(n):
@@ -215,7 +220,7 @@ def aligned(model: Model) -> AlignedModel:
             free.append(int(buffer[i]))
 
     result = AlignedModel(
-        X, M, revolute, parent, forward, inputs, force, tuple(backward),
+        X, M, revolute, parent, forward, V_in, force, tuple(backward),
         own_row, slot_row, tau_row, row, buffer, n_buffers,
     )
     _ALIGNED[model] = result
@@ -238,10 +243,23 @@ class _Rows:
         self.t = np.empty((2, 2, B))
 
 
+_LAST_ROWS = threading.local()
+
+
+def _rows(am: AlignedModel, size: int) -> _Rows:
+    """The arrays for chunks of ``size`` samples of ``am``: the last ones this thread used if
+    they fit (touching fresh pages costs about as much as computing a chunk), else new ones."""
+    last = getattr(_LAST_ROWS, "value", None)
+    if last is not None and last[0] is am and last[1] == size:
+        return last[2]
+    rows = _Rows(am, size)
+    _LAST_ROWS.value = (am, size, rows)
+    return rows
+
+
 def _chunk_size(N: int) -> int:
-    """Samples per chunk for N samples: ``CHUNK``, at most the single-thread bound of the
-    forward product (20 × 12), at least 1."""
-    return max(1, min(CHUNK, SINGLE_THREAD_PRODUCT // (20 * 12), N))
+    """Samples per chunk for N samples: ``CHUNK``, at most N, at least 1."""
+    return max(1, min(CHUNK, N))
 
 
 def joint_forces_aligned(
@@ -257,7 +275,7 @@ def joint_forces_aligned(
     am = aligned(model)
     Vd0 = np.asarray(base_acceleration, dtype=float)
     size = _chunk_size(N)
-    ws = _Rows(am, size)
+    ws = _rows(am, size)
     tau = np.empty((N, n))
     for start in range(0, N, size):
         rows = slice(start, min(start + size, N))
@@ -291,7 +309,7 @@ def inverse_dynamics_aligned(
         for i in np.flatnonzero(~own)
     ]
     size = _chunk_size(N)
-    ws = _Rows(am, size)
+    ws = _rows(am, size)
     tau = np.empty((N, model.nq))
     for start in range(0, N, size):
         rows = slice(start, min(start + size, N))
@@ -316,20 +334,20 @@ def inverse_dynamics_aligned(
 
 
 def _product(A: Array, X: Array, out: Array) -> None:
-    """out = A X, by column blocks that OpenBLAS computes on one thread."""
+    """out = A X (X (…, k, B)), by column blocks that OpenBLAS computes on one thread."""
     step = max(1, SINGLE_THREAD_PRODUCT // (A.shape[0] * A.shape[1]))
     if X.shape[-1] <= step:
         np.matmul(A, X, out=out)
         return
     for j in range(0, X.shape[-1], step):
-        np.matmul(A, X[:, j : j + step], out=out[:, j : j + step])
+        np.matmul(A, X[..., j : j + step], out=out[..., j : j + step])
 
 
 def _chunk(am: AlignedModel, ws: _Rows, B: int, Vd0: Array) -> Array:
     """The recursion on the first B samples of ``ws`` (θ, (θ̈, θ̇) filled in) -> the wrench
     rows F (n_rows, B), in which row ``tau_row[i]`` is τᵢ.
 
-    Joint i's forward block Z (38, B) holds the rows listed at ``VD_ROWS`` (module top)."""
+    Joint i's forward block Z (38, B) holds the rows listed at ``V_ROWS`` (module top)."""
     n = len(am.parent)
     theta, rates = ws.theta[:, :B], ws.rates[..., :B]
     # cos θ, sin θ from t = tan(θ/2) (one vectorized transcendental instead of two):
@@ -348,40 +366,43 @@ def _chunk(am: AlignedModel, ws: _Rows, B: int, Vd0: Array) -> Array:
     np.copyto(rates_j[:, 0, 0], rates[:, 1])
     np.negative(rates[:, 1], out=rates_j[:, 1, 0])
     blocks, F, t = ws.blocks[..., :B], ws.F[:, :B], ws.t[..., :B]
-    # (V̇₀; V₀) = ((−g, 0); 0) in the block's rows
-    base = np.concatenate([Vd0, np.zeros(6)])
+    # V̇₀ = (−g, 0) in the block's rows (V₀ = 0)
+    base = am.inputs @ Vd0
 
     # Forward recursion: Vᵢ = Ad_{g⁻¹} V_λ + ξ θ̇, V̇ᵢ = ξ θ̈ + Ad_{g⁻¹} V̇_λ − ad_{ξθ̇} Ad_{g⁻¹} V_λ,
     # with Ad_{g⁻¹} = Ad_{exp(ξθ)⁻¹} Ad_{H⁻¹}; then Fᵢ = Mᵢ V̇ᵢ − adᵀ_{Vᵢ} Mᵢ Vᵢ.
     for i in range(n):
         p = am.parent[i]
         Z = blocks[am.buffer[i]]
-        # (V̇, V; Q) = [X; J X] (V̇_λ, V_λ) (rows 16..35)
+        W = Z[18:38].reshape(2, 10, B)  # (V̇, V) × (twist rows, Q rows)
+        # [P; Q] = [X; J X] (V̇_λ, V_λ), with V₀ = 0.
         if p < 0:
-            Z[18:38] = (am.forward[i] @ am.inputs @ base)[:, None]
+            W[0] = (am.forward[i] @ base)[:, None]
+            W[1] = 0.0
         else:
-            np.matmul(am.forward[i], blocks[am.buffer[p]][18:30], out=Z[18:38])
+            parent_W = blocks[am.buffer[p]][18:38].reshape(2, 10, B)[:, 0:6]
+            _product(am.forward[i], parent_W, W)
         if am.revolute[i]:
             # Ad_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (y, −x) on the xy rows P of V̇ and V.
-            np.multiply(Z[20:28], c[i], out=Z[20:28])
-            np.multiply(Z[30:38], s[i], out=Z[30:38])
-            np.add(Z[20:28], Z[30:38], out=Z[20:28])
+            np.multiply(W[:, 0:4], c[i], out=W[:, 0:4])
+            np.multiply(W[:, 6:10], s[i], out=W[:, 6:10])
+            np.add(W[:, 0:4], W[:, 6:10], out=W[:, 0:4])
             # + ξ (θ̈, θ̇) on the ω_z rows.
-            np.add(Z[18:29:10], rates[i], out=Z[18:29:10])
+            np.add(W[:, 4], rates[i], out=W[:, 4])
             # − ad_{e_z θ̇} V = θ̇ (y, −x) on both 3-vectors: (V̇_x, V̇_y) += θ̇ (V_y, −V_x).
-            np.multiply(Z[24:28].reshape(2, 2, B)[::-1], rates_j[i], out=t)
-            np.add(Z[20:24].reshape(2, 2, B), t, out=Z[20:24].reshape(2, 2, B))
+            np.multiply(W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], out=t)
+            np.add(W[0, 0:4].reshape(2, 2, B), t, out=W[0, 0:4].reshape(2, 2, B))
         else:
             # Ad_{Tz(d)⁻¹}: v ← v − d e_z × ω, (v_x, v_y) += d (ω_y, −ω_x), on V̇ and V.
-            np.multiply(Z[30:38:2], theta[i], out=Z[30:38:2])
-            np.add(Z[21:28:2], Z[30:38:2], out=Z[21:28:2])
+            np.multiply(W[:, 6:10:2], theta[i], out=W[:, 6:10:2])
+            np.add(W[:, 1:4:2], W[:, 6:10:2], out=W[:, 1:4:2])
             # + ξ (θ̈, θ̇) on the v_z rows.
-            np.add(Z[19:30:10], rates[i], out=Z[19:30:10])
+            np.add(W[:, 5], rates[i], out=W[:, 5])
             # − ad_{e_z θ̇} V = −θ̇ (e_z × ω, 0): (v̇_x, v̇_y) += θ̇ (ω_y, −ω_x).
-            np.multiply(Z[26:23:-2], rates_j[i, :, 0], out=t[0])
-            np.add(Z[21:24:2], t[0], out=Z[21:24:2])
+            np.multiply(W[1, 2::-2], rates_j[i, :, 0], out=t[0])
+            np.add(W[0, 1:4:2], t[0], out=W[0, 1:4:2])
         # Products ω_k V_j (rows 0..17), then Fᵢ = [Cᵢ | Mᵢ] [ω_k V_j; V̇ᵢ].
-        V = Z[24:30]
+        V = Z[28:34]
         np.multiply(V[0:5:2, None], V, out=Z[0:18].reshape(3, 6, B))
         _product(am.force[i], Z[0:24], F[am.own_row[i] : am.own_row[i] + 6])
 
