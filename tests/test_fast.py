@@ -105,10 +105,10 @@ def _dispatch_models(erd_dir):
 
 
 def test_dispatch_sizes_equal_plain(erd_dir):
-    # Both sides of the small-batch threshold and of the chunk size, N = 0 included.
+    # Batches on both sides of the chunk size and of the padding to LANES, N = 0 included.
     chunk = fast._chunk_size(10**9)
-    sizes = [0, 1, 2, dynamics.SMALL_BATCH, dynamics.SMALL_BATCH + 1, chunk - 1, chunk]
-    sizes += [chunk + 1, 2 * chunk + 3]
+    sizes = [0, 1, 2, fast.LANES - 1, fast.LANES + 1, 24, chunk - 1, chunk, chunk + 1]
+    sizes += [2 * chunk + 3]
     for model in _dispatch_models(erd_dir):
         q, qd, qdd = random_states(model, max(sizes), seed=11)
         plain = _plain(model, q, qd, qdd)
@@ -127,11 +127,11 @@ def test_one_state_and_batch_shapes(erd_dir):
         def tau(*states, model=model):
             return urdfdyn.inverse_dynamics(model, *states, gravity=(0.5, 0.0, -9.7))
 
-        # one state (nq,) -> (nq,)
+        # one state (nq,) -> (nq,), the small path
         one = tau(q[3], qd[3], qdd[3])
         assert one.shape == (model.nq,), f"{model.name}: one-state tau shape"
         assert _error(one, plain[3]) <= TOLERANCE, f"{model.name}: one-state tau"
-        # (…, nq) batches on both paths: (2, 3, nq) small, (2, 12, nq) chunked
+        # (…, nq) batches
         for shape in ((2, 3), (2, 12), (1, 1, 1)):
             n = int(np.prod(shape))
             states = [x[:n].reshape(*shape, model.nq) for x in (q, qd, qdd)]
@@ -152,6 +152,11 @@ def test_single_state_and_batch_paths_agree(erd_dir):
     batch = urdfdyn.inverse_dynamics(model, q, qd, qdd)  # chunked path
     single = np.array([urdfdyn.inverse_dynamics(model, *s) for s in zip(q, qd, qdd, strict=True)])
     np.testing.assert_allclose(batch, single, rtol=1e-13, atol=1e-12)
+    # in a batch a sample's τ does not depend on the batch around it, to the bit
+    for k in (1, 3, 8, 13):
+        parts = [urdfdyn.inverse_dynamics(model, q[i : i + k], qd[i : i + k], qdd[i : i + k])
+                 for i in range(0, 40, k)]
+        assert np.array_equal(np.concatenate(parts), batch), f"tau in batches of {k} rows"
 
 
 def test_batch_states_errors_and_overflowing_sums(erd_dir):
@@ -179,7 +184,7 @@ def test_angles_where_tan_half_angle_is_extreme(erd_dir):
     # ±π/2, 0, and far-wound angles must give the same forces as cos and sin.
     model = urdfdyn.load(erd_dir / "panda_description/urdf/panda.urdf")
     angles = np.array([np.pi, -np.pi, np.pi / 2, -np.pi / 2, 0.0, 3 * np.pi, 1e3, -2.5e4])
-    N = dynamics.SMALL_BATCH + 8  # the chunked path
+    N = 32
     q = np.resize(angles, (N, model.nq))
     _, qd, qdd = random_states(model, N, seed=13)
     err = _error(urdfdyn.inverse_dynamics(model, q, qd, qdd), _plain(model, q, qd, qdd))

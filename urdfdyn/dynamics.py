@@ -26,11 +26,6 @@ Array = NDArray[np.float64]
 GRAVITY = (0.0, 0.0, -9.81)
 """Default gravity in the root link frame, m/s²."""
 
-SMALL_BATCH = 24
-"""Up to this many samples, inverse dynamics takes the all-joints-at-once path
-(:mod:`urdfdyn.fast_small`), whose cost is a fixed few dozen numpy calls; above, the chunked
-recursion (:mod:`urdfdyn.fast`), whose cost per sample is lower."""
-
 
 def inverse_dynamics(
     model: Model,
@@ -45,7 +40,9 @@ def inverse_dynamics(
     Shapes: ``q, qd, qdd`` (..., nq) -> ``tau`` (..., nq), in ``model.joint_names`` order;
     N·m for revolute and continuous joints, N for prismatic ones. ``gravity`` (3,) is in the
     root link frame. With coupled mimic joints each mimic joint's force is projected onto its
-    driving coordinate (``tau_ref += multiplier * tau_mimic``).
+    driving coordinate (``tau_ref += multiplier * tau_mimic``). One state (shape (nq,)) takes
+    a low-latency path that agrees with the batched one to rounding; in a batch, a sample's
+    tau does not depend on the rest of the batch, to the bit.
 
     ``tool_wrenches`` maps link frame names to the wrench F_t = (f, m) (6,) or (..., 6) that
     the frame **exerts on its environment**, in the frame's own axes, about its origin; it
@@ -64,13 +61,16 @@ def inverse_dynamics(
     q, qd, qdd = batch_states(model, q=q, qd=qd, qdd=qdd)
     Vd0 = base_acceleration(gravity)
     if tool_wrenches is None:
+        if q.ndim == 1:
+            # One state: the same equations over all joints at once, in the root frame, a
+            # fixed few dozen numpy calls (urdfdyn.fast_small). It agrees with the chunked
+            # recursion to rounding; batches never take it, so that a sample's τ does not
+            # depend, to the bit, on the batch it is computed in.
+            return inverse_dynamics_small(model, q[None], qd[None], qdd[None], Vd0)[0]
+        # The same recursion arranged for throughput, chunk by chunk (urdfdyn.fast).
         shape = q.shape
         n_samples = math.prod(shape[:-1])
         flat = [a.reshape(n_samples, model.nq) for a in (q, qd, qdd)]
-        if n_samples <= SMALL_BATCH:
-            # The same equations over all joints at once, in the root frame (urdfdyn.fast_small).
-            return inverse_dynamics_small(model, *flat, Vd0).reshape(shape)
-        # The same recursion arranged for throughput, chunk by chunk (urdfdyn.fast).
         return inverse_dynamics_aligned(model, *flat, Vd0).reshape(shape)
     tau = joint_forces(
         model,

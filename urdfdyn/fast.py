@@ -53,6 +53,11 @@ SINGLE_THREAD_PRODUCT = 65536 * 4
 cost more than they save on products this small (10 to 40 rows). Products that would exceed
 it are split by columns (:func:`_product`)."""
 
+LANES = 8
+"""Chunks are computed on a multiple of 8 samples (zero padded), the width of OpenBLAS's
+kernels here: then a sample's τ does not depend on the batch around it, to the bit (the
+command line's output does not depend on --chunk-rows)."""
+
 # Rows of a joint's forward block Z (38, B), by (twist, standard (v, ω) index, sign):
 #   0..17  products ω_k V_j (``PRODUCTS``), then the 24 rows (products; V̇) are contiguous
 #   18..27 V̇ as (ω_x, v_x, ω_y, v_y, ω_z, v_z), then Q = J P of its xy rows P (first four),
@@ -238,8 +243,10 @@ class _Rows:
         self.rates = np.empty((n, 2, B))
         self.c, self.s = np.empty((n, B)), np.empty((n, B))
         self.rates_j = np.empty((n, 2, 1, B))
-        self.blocks = np.empty((am.n_buffers, 38, B))
-        self.F = np.empty((am.n_rows, B))
+        self.blocks = np.zeros((am.n_buffers, 38, B))
+        # zeros: the 2 scratch rows of a translation slot are never written, and its
+        # parent multiplies them by 0 (which must not meet a NaN of uninitialized memory)
+        self.F = np.zeros((am.n_rows, B))
         self.t = np.empty((2, 2, B))
 
 
@@ -262,6 +269,11 @@ def _chunk_size(N: int) -> int:
     return max(1, min(CHUNK, N))
 
 
+def _padded(b: int) -> int:
+    """Columns a chunk of b samples is computed on: b rounded up to ``LANES``."""
+    return -(-b // LANES) * LANES
+
+
 def joint_forces_aligned(
     model: Model,
     theta: Array,
@@ -275,7 +287,7 @@ def joint_forces_aligned(
     am = aligned(model)
     Vd0 = np.asarray(base_acceleration, dtype=float)
     size = _chunk_size(N)
-    ws = _rows(am, size)
+    ws = _rows(am, _padded(size))
     tau = np.empty((N, n))
     for start in range(0, N, size):
         rows = slice(start, min(start + size, N))
@@ -284,7 +296,7 @@ def joint_forces_aligned(
         ws.rates[:, 0, :b] = theta_dd[rows].T
         ws.rates[:, 1, :b] = theta_d[rows].T
         F = _chunk(am, ws, b, Vd0)
-        tau[rows] = F[am.tau_row].T
+        tau[rows] = F[am.tau_row, :b].T
     return tau
 
 
@@ -309,7 +321,7 @@ def inverse_dynamics_aligned(
         for i in np.flatnonzero(~own)
     ]
     size = _chunk_size(N)
-    ws = _rows(am, size)
+    ws = _rows(am, _padded(size))
     tau = np.empty((N, model.nq))
     for start in range(0, N, size):
         rows = slice(start, min(start + size, N))
@@ -326,16 +338,16 @@ def inverse_dynamics_aligned(
         if not no_offset:
             np.add(theta, offset, out=theta)
         F = _chunk(am, ws, b, Vd0)
-        tau_q = F[own_rows]
+        tau_q = F[own_rows, :b]
         for k, m, row in mimics:
-            tau_q[k] += m * F[row]
+            tau_q[k] += m * F[row, :b]
         tau[rows] = tau_q.T
     return tau
 
 
 def _product(A: Array, X: Array, out: Array) -> None:
     """out = A X (X (…, k, B)), by column blocks that OpenBLAS computes on one thread."""
-    step = max(1, SINGLE_THREAD_PRODUCT // (A.shape[0] * A.shape[1]))
+    step = max(LANES, SINGLE_THREAD_PRODUCT // (A.shape[0] * A.shape[1]) // LANES * LANES)
     if X.shape[-1] <= step:
         np.matmul(A, X, out=out)
         return
@@ -343,12 +355,15 @@ def _product(A: Array, X: Array, out: Array) -> None:
         np.matmul(A, X[..., j : j + step], out=out[..., j : j + step])
 
 
-def _chunk(am: AlignedModel, ws: _Rows, B: int, Vd0: Array) -> Array:
-    """The recursion on the first B samples of ``ws`` (θ, (θ̈, θ̇) filled in) -> the wrench
-    rows F (n_rows, B), in which row ``tau_row[i]`` is τᵢ.
+def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
+    """The recursion on the first b samples of ``ws`` (θ, (θ̈, θ̇) filled in) -> the wrench
+    rows F (n_rows, B) (B = b padded to ``LANES`` with θ = θ̇ = θ̈ = 0), in which row
+    ``tau_row[i]`` is τᵢ.
 
     Joint i's forward block Z (38, B) holds the rows listed at ``V_ROWS`` (module top)."""
-    n = len(am.parent)
+    n, B = len(am.parent), _padded(b)
+    ws.theta[:, b:B] = 0.0
+    ws.rates[..., b:B] = 0.0
     theta, rates = ws.theta[:, :B], ws.rates[..., :B]
     # cos θ, sin θ from t = tan(θ/2) (one vectorized transcendental instead of two):
     # s = 2t / (1 + t²), c = (1 − t²) / (1 + t²) = 1 − t² · 2 / (1 + t²)

@@ -49,8 +49,8 @@ class SmallModel:
     ``ancestry`` A and ``descent`` Aᵀ (n, n) as floats, ``descent_base`` [Aᵀ | 1] (n, n+1);
     ``ad_table`` (36, 6) with Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table; ``force`` (n, 6, 42) with
     F̃ = Π (M V̇ − adᵀ_V M V) = force [Ṽ̇; vec(Ṽ Ṽᵀ)]; ``coordinates`` Sᵀ (nq, n) and
-    ``offset`` (n,) of θ = q Sᵀ + offset, ``coordinates3`` = blockdiag(Sᵀ, Sᵀ, Sᵀ) for
-    (q, q̇, q̈) at once."""
+    ``offset`` (n,) of θ = q Sᵀ + offset; ``state_map`` (3 nq, 6n) and ``state_offset``
+    (n, 6) with (q, q̇, q̈) state_map + state_offset = (1, θ, θ, θ, θ̇, θ̈) of every joint."""
 
     local: Array
     jumps: tuple[NDArray[np.int64], ...]
@@ -61,9 +61,9 @@ class SmallModel:
     ad_table: Array
     force: Array
     coordinates: Array
-    coordinates3: Array
+    state_map: Array
+    state_offset: Array
     offset: Array
-    has_offset: bool
 
 
 _SMALL: WeakKeyDictionary[Model, SmallModel] = WeakKeyDictionary()
@@ -102,6 +102,15 @@ def small_model(model: Model) -> SmallModel:
         jumps.append(ancestor[:n].copy())
         ancestor = ancestor[ancestor]
         reach *= 2
+    # (q, q̇, q̈) -> (1, θ, θ, θ, θ̇, θ̈) per joint: θ = q Sᵀ + offset, θ̇ = q̇ Sᵀ, θ̈ = q̈ Sᵀ
+    S_T, nq = model.coordinate_matrix.T, model.nq
+    state_map = np.zeros((3, nq, n, 6))
+    state_map[0, :, :, 1] = state_map[0, :, :, 2] = state_map[0, :, :, 3] = S_T
+    state_map[1, :, :, 4] = S_T
+    state_map[2, :, :, 5] = S_T
+    state_offset = np.zeros((n, 6))
+    state_offset[:, 0] = 1.0
+    state_offset[:, 1:4] = model.joint_offset[:, None]
     A = ancestry(model).astype(float)
     # S̃ᵢ = Π Pᵢ ξᵢ: entries (SWAP[r], 5) (ξ = (0, e_z)) or (SWAP[r], 2) (ξ = (e_z, 0)) of Pᵢ
     column = np.where(am.revolute, 5, 2)
@@ -123,9 +132,9 @@ def small_model(model: Model) -> SmallModel:
         ad_table=ad_table,
         force=force,
         coordinates=model.coordinate_matrix.T.copy(),
-        coordinates3=np.kron(np.eye(3), model.coordinate_matrix.T),
+        state_map=state_map.reshape(3 * model.nq, 6 * n),
+        state_offset=state_offset,
         offset=model.joint_offset.copy(),
-        has_offset=bool(np.any(model.joint_offset)),
     )
     _SMALL[model] = result
     return result
@@ -137,17 +146,13 @@ def inverse_dynamics_small(
     """τ (B, nq) for q, qd, qdd (B, nq) and V̇₀ (6,): coordinates in and out."""
     sm = small_model(model)
     B, n = q.shape[0], len(sm.offset)
-    # (θ, θ̇, θ̈) = (q, q̇, q̈) Sᵀ (+ offset), as (B, 3, n)
-    joint = (np.concatenate((q, qd, qdd), axis=1) @ sm.coordinates3).reshape(B, 3, n)
-    if sm.has_offset:
-        joint[:, 0] += sm.offset
-    # b = (1, cos θ, sin θ, θ) of every joint
-    basis = np.empty((B, n, 1, 4))
-    basis[..., 0, 0] = 1.0
-    np.cos(joint[:, 0], out=basis[..., 0, 1])
-    np.sin(joint[:, 0], out=basis[..., 0, 2])
-    basis[..., 0, 3] = joint[:, 0]
-    rates = joint[:, 1:].transpose(0, 2, 1)[..., None]  # (B, n, 2, 1)
+    # (1, θ, θ, θ, θ̇, θ̈) of every joint, θ = q Sᵀ + offset, θ̇ = q̇ Sᵀ, θ̈ = q̈ Sᵀ; then
+    # b = (1, cos θ, sin θ, θ) and (θ̇, θ̈) are views of it
+    joint = (np.concatenate((q, qd, qdd), axis=1) @ sm.state_map).reshape(B, n, 6)
+    joint += sm.state_offset
+    np.cos(joint[..., 1], out=joint[..., 1])
+    np.sin(joint[..., 2], out=joint[..., 2])
+    basis, rates = joint[..., None, 0:4], joint[..., 4:6, None]
     return _forces(sm, basis, rates, base_acceleration) @ sm.coordinates.T
 
 
