@@ -365,16 +365,16 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
     ws.theta[:, b:B] = 0.0
     ws.rates[..., b:B] = 0.0
     theta, rates = ws.theta[:, :B], ws.rates[..., :B]
-    # cos θ, sin θ from t = tan(θ/2) (one vectorized transcendental instead of two):
-    # s = 2t / (1 + t²), c = (1 − t²) / (1 + t²) = 1 − t² · 2 / (1 + t²)
-    c, s = ws.c[:, :B], ws.s[:, :B]
-    np.multiply(theta, 0.5, out=s)
-    np.tan(s, out=s)
-    np.multiply(s, s, out=c)
-    t2 = np.add(c, 1.0)
-    np.divide(2.0, t2, out=t2)
-    np.multiply(s, t2, out=s)
-    np.multiply(c, t2, out=c)
+    # cos θ, sin θ from t = tan(θ/2), one vectorized transcendental instead of two:
+    # w = 2 / (1 + t²), sin θ = t w, cos θ = 1 − t² w (in place of t and t²)
+    t_half, t_sq = ws.s[:, :B], ws.c[:, :B]
+    np.multiply(theta, 0.5, out=t_half)
+    np.tan(t_half, out=t_half)
+    np.multiply(t_half, t_half, out=t_sq)
+    w = np.add(t_sq, 1.0)
+    np.divide(2.0, w, out=w)
+    s = np.multiply(t_half, w, out=t_half)
+    c = np.multiply(t_sq, w, out=t_sq)
     np.subtract(1.0, c, out=c)
     # (θ̇, −θ̇) for the bias term
     rates_j = ws.rates_j[..., :B]

@@ -1,6 +1,7 @@
-"""Inverse dynamics for a few states at a time: the Newton–Euler equations of SPEC §3 over all
-joints at once, in the root frame, so that the number of numpy calls does not grow with the
-number of joints (only the pose chain does, as log₂ of the tree depth).
+"""Inverse dynamics of one state (or a few) with few numpy calls: the Newton–Euler equations
+of SPEC §3 over all joints at once, in the root frame, so that the number of numpy calls does
+not grow with the number of joints (only the pose chain does, as log₂ of the tree depth).
+:func:`urdfdyn.inverse_dynamics` takes it for a single state, q of shape (nq,).
 
 For one state the recursion of :mod:`urdfdyn.fast` costs a few hundred small numpy calls;
 here the same equations are sums over the ancestry, which are matrix products with the
