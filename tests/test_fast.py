@@ -173,10 +173,16 @@ def test_batch_states_errors_and_overflowing_sums(erd_dir):
         urdfdyn.inverse_dynamics(model, q[1], qd[1], bad)
     with pytest.raises(urdfdyn.TrajectoryError, match=r"q: expected shape"):
         urdfdyn.inverse_dynamics(model, q[:, :3], qd, qdd)
-    # finite entries whose sum overflows are still accepted
-    huge = np.full((2, model.nq), 1e308)
-    states = dynamics.batch_states(model, q=huge, qd=huge)
-    assert all(np.array_equal(s, huge) for s in states), "batch_states of finite huge values"
+    # finite entries whose sum overflows are still accepted, small or large batches
+    for N in (2, 5000):
+        huge = np.full((N, model.nq), 1e308)
+        states = dynamics.batch_states(model, q=huge, qd=huge)
+        assert all(np.array_equal(s, huge) for s in states), f"batch_states of 1e308 at N={N}"
+    # and a nan in a large batch is found
+    bad = np.zeros((5000, model.nq))
+    bad[4321, 1] = np.nan
+    with pytest.raises(urdfdyn.TrajectoryError, match=r"qd: non-finite .* at sample \(4321,\)"):
+        dynamics.batch_states(model, q=np.zeros_like(bad), qd=bad)
 
 
 def test_angles_where_tan_half_angle_is_extreme(erd_dir):

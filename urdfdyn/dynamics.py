@@ -215,12 +215,17 @@ def batch_states(model: Model, **arrays: ArrayLike) -> list[Array]:
     out = [np.asarray(value, dtype=float) for value in arrays.values()]
     shape = out[0].shape
     if shape and shape[-1] == model.nq and all(a.shape == shape for a in out):
-        # The usual case, one shape: a sum of finite numbers is finite unless it overflows,
-        # and any inf or nan makes it non-finite; only then are the entries looked at.
-        with np.errstate(over="ignore", invalid="ignore"):
-            total = sum(float(np.add.reduce(a, axis=None)) for a in out)
-        if math.isfinite(total):
-            return out
+        # The usual case, one shape, checked at once: small inputs joined, large ones by a
+        # sum each (finite when every entry is, or when it overflows; no isfinite array);
+        # only otherwise are the entries looked at.
+        if out[0].size <= 4096:
+            if np.isfinite(np.concatenate(out, axis=None)).all():
+                return out
+        else:
+            with np.errstate(over="ignore", invalid="ignore"):
+                total = sum(float(np.add.reduce(a, axis=None)) for a in out)
+            if math.isfinite(total):
+                return out
     return _checked_states(model, arrays)
 
 
