@@ -192,11 +192,13 @@ def _forces(sm: SmallModel, basis: Array, rates: Array, base_acceleration: Array
     np.matmul(products, sm.ad_table, out=Vd_terms[:, :n])
     np.add(Vd_terms[:, :n], S_rates[..., 1, :], out=Vd_terms[:, :n])
     np.matmul(sm.descent_base, Vd_terms, out=X[..., 1, :])
-    # body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇), then the products Ṽ Ṽᵀ: z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)]
-    z = np.empty((B, n, 48))
-    np.matmul(X, P, out=z[..., :12].reshape(B, n, 2, 6))
-    np.multiply(z[..., :6, None], z[..., None, :6], out=z[..., 12:].reshape(B, n, 6, 6))
-    # F̃ = force [Ṽ̇; vec(Ṽ Ṽᵀ)]; F̃^s = P F̃, carried to every ancestor: F̃^s_tot = A F̃^s
-    F_tot = sm.ancestry @ (P @ (sm.force @ z[..., 6:, None]))[..., 0]
+    # body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇), then z = [Ṽ̇; vec(Ṽ Ṽᵀ)] (from another array than z:
+    # numpy copies operands that share memory with the output)
+    Xb = X @ P
+    z = np.empty((B, n, 42))
+    np.copyto(z[..., :6], Xb[..., 1, :])
+    np.multiply(Xb[..., 0, :, None], Xb[..., 0, None, :], out=z[..., 6:].reshape(B, n, 6, 6))
+    # F̃ = force z; F̃^s = P F̃, carried to every ancestor: F̃^s_tot = A F̃^s
+    F_tot = sm.ancestry @ (P @ (sm.force @ z[..., None]))[..., 0]
     # τᵢ = S̃ᵢᵀ F̃^s_tot,i
     return (S[..., None, :] @ F_tot[..., None])[..., 0, 0]
