@@ -177,11 +177,10 @@ def aligned(model: Model) -> AlignedModel:
     forward = np.zeros((n, 10, 6))
     for i in range(n):
         forward[i] = rows @ X[i] @ V_in.T
-    Vd_in = V_in
-    # F = [C | M] [V_k V_j; V̇]: wrench rows.
+    # F = [C | M] [ω_k V_j; V̇]: wrench rows.
     force = np.zeros((n, 6, len(PRODUCTS) + 6))
     for i in range(n):
-        force[i] = np.hstack([_bias_coefficients(M[i]), M[i][wr] @ Vd_in.T])
+        force[i] = np.hstack([_bias_coefficients(M[i]), M[i][wr] @ V_in.T])
 
     # Wrench rows: each joint's own F (6), then a slot of 10 per child, holding the child's
     # Adᵀ_{exp(ξθ)⁻¹} F (6) and 4 scratch rows; one slot per tree root after everything.
