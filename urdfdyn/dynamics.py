@@ -8,6 +8,7 @@ joints of the tree.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -15,6 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import SingularMassMatrixError, TrajectoryError
 from .fast import inverse_dynamics_aligned
+from .fast_small import inverse_dynamics_small
 from .kinematics import forward_pass
 from .model import Model
 from .spatial import Ad_inv_T_wrench, ad_T
@@ -38,7 +40,9 @@ def inverse_dynamics(
     Shapes: ``q, qd, qdd`` (..., nq) -> ``tau`` (..., nq), in ``model.joint_names`` order;
     N·m for revolute and continuous joints, N for prismatic ones. ``gravity`` (3,) is in the
     root link frame. With coupled mimic joints each mimic joint's force is projected onto its
-    driving coordinate (``tau_ref += multiplier * tau_mimic``).
+    driving coordinate (``tau_ref += multiplier * tau_mimic``). One state (shape (nq,)) takes
+    a low-latency path that agrees with the batched one to rounding; in a batch, a sample's
+    tau does not depend on the rest of the batch, to the bit.
 
     ``tool_wrenches`` maps link frame names to the wrench F_t = (f, m) (6,) or (..., 6) that
     the frame **exerts on its environment**, in the frame's own axes, about its origin; it
@@ -57,10 +61,16 @@ def inverse_dynamics(
     q, qd, qdd = batch_states(model, q=q, qd=qd, qdd=qdd)
     Vd0 = base_acceleration(gravity)
     if tool_wrenches is None:
+        if q.ndim == 1:
+            # One state: the same equations over all joints at once, in the root frame, a
+            # fixed few dozen numpy calls (urdfdyn.fast_small). It agrees with the chunked
+            # recursion to rounding; batches never take it, so that a sample's τ does not
+            # depend, to the bit, on the batch it is computed in.
+            return inverse_dynamics_small(model, q[None], qd[None], qdd[None], Vd0)[0]
         # The same recursion arranged for throughput, chunk by chunk (urdfdyn.fast).
         shape = q.shape
-        n_samples = int(np.prod(shape[:-1], dtype=np.int64))
-        flat = [np.reshape(a, (n_samples, model.nq)) for a in (q, qd, qdd)]
+        n_samples = math.prod(shape[:-1])
+        flat = [a.reshape(n_samples, model.nq) for a in (q, qd, qdd)]
         return inverse_dynamics_aligned(model, *flat, Vd0).reshape(shape)
     tau = joint_forces(
         model,
@@ -74,11 +84,18 @@ def inverse_dynamics(
 
 
 def base_acceleration(gravity: ArrayLike) -> Array:
-    """V̇₀ = (−g, 0): the base accelerating upward at g stands in for gravity (SPEC §3)."""
+    """V̇₀ = (−g, 0): the base accelerating upward at g stands in for gravity (SPEC §3).
+    (For the default ``GRAVITY`` a shared read-only array.)"""
+    if gravity is GRAVITY:
+        return _BASE_ACCELERATION
     g = np.asarray(gravity, dtype=float)
     if g.shape != (3,) or not np.all(np.isfinite(g)):
         raise ValueError(f"gravity must be 3 finite numbers, got {gravity!r}")
     return np.concatenate([-g, np.zeros(3)])
+
+
+_BASE_ACCELERATION = np.array([0.0, 0.0, 9.81, 0.0, 0.0, 0.0])
+_BASE_ACCELERATION.flags.writeable = False
 
 
 def joint_forces(
@@ -233,6 +250,25 @@ def batch_states(model: Model, **arrays: ArrayLike) -> list[Array]:
     Raises :class:`~urdfdyn.errors.TrajectoryError` naming the argument for a wrong last
     dimension or a non-finite value (and the first bad sample of a batch).
     """
+    out = [np.asarray(value, dtype=float) for value in arrays.values()]
+    shape = out[0].shape
+    if shape and shape[-1] == model.nq and all(a.shape == shape for a in out):
+        # The usual case, one shape, checked at once: small inputs joined, large ones by a
+        # sum each (finite when every entry is, or when it overflows; no isfinite array);
+        # only otherwise are the entries looked at.
+        if out[0].size <= 4096:
+            if np.isfinite(np.concatenate(out, axis=None)).all():
+                return out
+        else:
+            with np.errstate(over="ignore", invalid="ignore"):
+                total = sum(float(np.add.reduce(a, axis=None)) for a in out)
+            if math.isfinite(total):
+                return out
+    return _checked_states(model, arrays)
+
+
+def _checked_states(model: Model, arrays: Mapping[str, ArrayLike]) -> list[Array]:
+    """batch_states, array by array, with the error for the first bad one."""
     out = []
     for name, value in arrays.items():
         a = np.asarray(value, dtype=float)

@@ -1,23 +1,36 @@
 """The Newton–Euler recursion of SPEC §3, arranged for throughput on long trajectories.
 
-Same equations as :func:`urdfdyn.dynamics.joint_forces`, three changes of arrangement:
+Same equations as :func:`urdfdyn.dynamics.joint_forces`, four changes of arrangement:
 
 1. **Aligned joint frames.** Each joint frame Cᵢ is turned by a constant rotation Rᵢ with
    Rᵢ e_z = aᵢ, so every joint axis is z: exp(ξ̂ᵢ θᵢ) is a planar rotation Rz(θᵢ) (or a
    translation along z) and the joint force is one component of the wrench. The constant
    parts, Ad_{H⁻¹} with H = R_λᵀ g_{λ(i),i}(0) Rᵢ and the inertias Adᵀ_R Mᵢ Ad_R, are 6×6
    matrices applied to the whole batch at once (one matrix product).
-2. **Components first.** Twists and wrenches are stored (6, N): each component is one
-   contiguous row, so the planar rotations and cross products are a few vector operations.
-3. **Chunks.** Samples are processed in chunks of ``CHUNK`` so that the working set stays in
+2. **Components first.** Twists and wrenches are stored as component rows (6, B), so the
+   planar rotations are a few vector operations on whole rows.
+3. **Constants folded into matrix products.** A rotation by θ is c·P + s·Q where P and
+   Q = J P (J: (x, y) → (y, −x)) are both rows of one constant matrix product; the bias
+   wrench −adᵀ_V M V is a constant (6 × 18) matrix times the products ω_k V_j, stacked over
+   V̇ so that Fᵢ = [Cᵢ | Mᵢ] [ωV; V̇ᵢ] is one product; the backward step Adᵀ of every child
+   plus the rotation's P and Q rows is one product per joint. cos θ and sin θ come from
+   tan(θ/2) (numpy vectorizes tan, not cos and sin).
+4. **Chunks.** Samples are processed in chunks of ``CHUNK`` so that the working set stays in
    cache and memory stays flat whatever N is.
 
 Joint forces are invariant under the change of frame (τᵢ = ξᵢᵀ Fᵢ in any frame), so the
 result equals the plain recursion to rounding; tests check that on every robot.
+
+Row orders inside the recursion (``V_ROWS``, ``WRENCH_ROWS``): twists as
+(ωx, vx, ωy, vy, ωz, vz), so that the rows a z-rotation turns are the first four and the ω rows
+are every other one; wrenches as (fx, fy, mx, my, fz, mz), so that the rows a z-rotation turns
+come first and the joint force is row 4 (prismatic) or 5 (revolute). Each step of the
+recursion is then one numpy call on a range of rows (about 15 calls per joint and chunk).
 """
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from weakref import WeakKeyDictionary
 
@@ -25,23 +38,68 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .model import Model
-from .spatial import adjoint, inverse, pose
+from .spatial import ad, adjoint, inverse, pose
 
 Array = NDArray[np.float64]
 
-CHUNK = 2048
-"""Samples per chunk (a few thousand keep the (6, CHUNK) rows in cache)."""
+CHUNK = 1400
+"""Samples per chunk: enough that the per-call cost of numpy is small against the work, few
+enough that a chunk's rows stay in cache (measured on the Panda and Talos: 1000 to 1600 are
+within noise of each other, 512 is 25 % slower)."""
+
+SINGLE_THREAD_PRODUCT = 65536 * 4
+"""OpenBLAS computes a matrix product m×k by k×n on one thread while m·n·k is at most this
+(its SMP threshold); above, it starts threads, which on a busy machine wait for a core and
+cost more than they save on products this small (10 to 40 rows). Products that would exceed
+it are split by columns (:func:`_product`)."""
+
+LANES = 8
+"""Chunks are computed on a multiple of 8 samples (zero padded), the width of OpenBLAS's
+kernels here: then a sample's τ does not depend on the batch around it, to the bit (the
+command line's output does not depend on --chunk-rows)."""
+
+# Rows of a joint's forward block Z (38, B), by (twist, standard (v, ω) index, sign):
+#   0..17  products ω_k V_j (``PRODUCTS``), then the 24 rows (products; V̇) are contiguous
+#   18..27 V̇ as (ω_x, v_x, ω_y, v_y, ω_z, v_z), then Q = J P of its xy rows P (first four),
+#          J (x, y) = (y, −x) on the x pair (ω_x, v_x) and the y pair (ω_y, v_y)
+#   28..37 V, the same rows
+# so that every step works on a range of rows (or two, 10 apart).
+V_ROWS = ((3, 1), (0, 1), (4, 1), (1, 1), (5, 1), (2, 1))
+Q_ROWS = ((4, 1), (1, 1), (3, -1), (0, -1))
+PRODUCTS = tuple((k, j) for k in (0, 2, 4) for j in range(6))
+"""Products V_k V_j (indices into V's rows, k an ω row) that the bias wrench is linear in: the
+products ω ω (three of them twice) and ω v (the products v v drop out: v × (m v) = 0)."""
+WRENCH_ROWS = np.array([0, 1, 3, 4, 2, 5])
+"""Wrench rows in the backward pass: (f_x, f_y, m_x, m_y, f_z, m_z)."""
 
 
 @dataclass(frozen=True)
 class AlignedModel:
-    """Constants of the aligned recursion: ``X`` (n, 6, 6) = Ad_{H⁻¹}, ``M`` (n, 6, 6) the
-    inertias in the aligned frames, ``revolute`` (n,) bool, ``parent`` (n,) int."""
+    """Constants of the aligned recursion.
+
+    ``X`` (n, 6, 6) = Ad_{H⁻¹}, ``M`` (n, 6, 6) the inertias in the aligned frames (both in
+    the standard (v, ω) orders), ``revolute`` (n,) bool, ``parent`` (n,) int. The rest are the
+    matrices of the chunked recursion in its row orders: ``forward`` (n, 10, 6) = [X; J X]
+    (for V̇ and V alike), ``inputs`` (6, 6) the standard components -> twist rows,
+    ``force`` (n, 6, 24) = [C | M] (bias coefficients of ``PRODUCTS``, inertia),
+    ``backward`` (n arrays (10 or 8, 6 + 10 k)) = [I; E] [I | Xᵀ of the k children], and the
+    layout of the wrench rows: ``own_row``, ``slot_row``, ``tau_row`` (n,), ``n_rows``;
+    ``buffer`` (n,) the forward block each joint uses, ``n_buffers``."""
 
     X: Array
     M: Array
     revolute: NDArray[np.bool_]
     parent: NDArray[np.int64]
+    forward: Array
+    inputs: Array
+    force: Array
+    backward: tuple[Array, ...]
+    own_row: NDArray[np.int64]
+    slot_row: NDArray[np.int64]
+    tau_row: NDArray[np.int64]
+    n_rows: int
+    buffer: NDArray[np.int64]
+    n_buffers: int
 
 
 _ALIGNED: WeakKeyDictionary[Model, AlignedModel] = WeakKeyDictionary()
@@ -58,16 +116,52 @@ def _rotation_taking_z_to(a: Array) -> Array:
     return R
 
 
+def _bias_coefficients(M: Array) -> Array:
+    """C (6, 18): −adᵀ_V M V = C [V_k V_j] (``PRODUCTS``), in wrench rows."""
+    V_index = [k for k, _ in V_ROWS]
+
+    def bias(*rows: int) -> Array:
+        V = np.zeros(6)
+        V[[V_index[r] for r in rows]] = 1.0
+        return (-ad(V).T @ M @ V)[WRENCH_ROWS]
+
+    def pair(k: int, j: int) -> Array:
+        # the coefficient of V_k V_j in a quadratic form
+        return bias(k) if k == j else bias(k, j) - bias(k) - bias(j)
+
+    C = np.zeros((6, len(PRODUCTS)))
+    seen = set()
+    for col, (k, j) in enumerate(PRODUCTS):
+        if frozenset((k, j)) not in seen:
+            seen.add(frozenset((k, j)))
+            C[:, col] = pair(k, j)
+    # The products left out, v_j v_k, have zero coefficients for a rigid-body inertia.
+    v_rows = [r for r, (index, _) in enumerate(V_ROWS) if index < 3]
+    vv = max(np.abs(pair(k, j)).max() for k in v_rows for j in v_rows)
+    assert vv <= 1e-12 * (1.0 + np.abs(M).max()), "inertia without an m·I mass block"
+    return C
+
+
+def _row_matrix(rows: tuple[tuple[int, int], ...]) -> Array:
+    """The (len(rows), 6) matrix picking (and signing) standard components."""
+    S = np.zeros((len(rows), 6))
+    for r, (index, sign) in enumerate(rows):
+        S[r, index] = sign
+    return S
+
+
 def aligned(model: Model) -> AlignedModel:
     """The aligned constants of ``model`` (computed once per model, then cached)."""
     if model in _ALIGNED:
         return _ALIGNED[model]
     n = model.n_joints
+    parent = model.joint_parent
+    revolute = np.array([j.type != "prismatic" for j in model.joints])
     R = [_rotation_taking_z_to(j.axis) for j in model.joints]
     X = np.empty((n, 6, 6))
     M = np.empty((n, 6, 6))
-    for i, joint in enumerate(model.joints):
-        p = joint.parent
+    for i in range(n):
+        p = parent[i]
         R_parent = np.eye(3) if p < 0 else R[p]
         # H = R_λᵀ g_{λ(i),i}(0) Rᵢ: home pose between the aligned frames.
         H = pose(R_parent.T, np.zeros(3)) @ model.joint_home[i] @ pose(R[i], np.zeros(3))
@@ -75,11 +169,108 @@ def aligned(model: Model) -> AlignedModel:
         # Inertia in the aligned frame C'ᵢ (pose (Rᵢ, 0) in Cᵢ): Adᵀ Mᵢ Ad.
         Ad_R = adjoint(pose(R[i], np.zeros(3)))
         M[i] = Ad_R.T @ model.body_inertia[i] @ Ad_R
+
+    wr = WRENCH_ROWS
+    # Forward: [X; J X] in the block's rows, for V̇ and V alike.
+    V_in, Q = _row_matrix(V_ROWS), _row_matrix(Q_ROWS)
+    rows = np.vstack([V_in, Q])
+    forward = np.zeros((n, 10, 6))
+    for i in range(n):
+        forward[i] = rows @ X[i] @ V_in.T
+    # F = [C | M] [ω_k V_j; V̇]: wrench rows.
+    force = np.zeros((n, 6, len(PRODUCTS) + 6))
+    for i in range(n):
+        force[i] = np.hstack([_bias_coefficients(M[i]), M[i][wr] @ V_in.T])
+
+    # Wrench rows: each joint's own F (6), then a slot of 10 per child, holding the child's
+    # Adᵀ_{exp(ξθ)⁻¹} F (6) and 4 scratch rows; one slot per tree root after everything.
+    children = [[c for c in range(n) if parent[c] == i] for i in range(n)]
+    own_row, slot_row = np.zeros(n, np.int64), np.zeros(n, np.int64)
+    row = 0
+    for i in range(n):
+        own_row[i] = row
+        row += 6
+        for c in children[i]:
+            slot_row[c] = row
+            row += 10
+    for i in np.flatnonzero(parent < 0):
+        slot_row[i] = row
+        row += 10
+    tau_row = slot_row + np.where(revolute, 5, 4)
+    # Backward: slot of i in λ(i) = [I; E] [I | X̃ᵀ_c ...] (stack of i), with E the rows that
+    # a rotation by +θ multiplies by s, (−y, x) on (f_x, f_y), (m_x, m_y), or for a
+    # translation along z the rows (−f_y, f_x) that d multiplies into (m_x, m_y).
+    e = np.eye(6)
+    rotate = np.vstack([e, -e[1], e[0], -e[3], e[2]])
+    translate = np.vstack([e, -e[1], e[0]])
+    backward = []
+    for i in range(n):
+        blocks = [e]
+        for c in children[i]:
+            blocks.append(np.hstack([X[c].T[wr][:, wr], np.zeros((6, 4))]))
+        backward.append((rotate if revolute[i] else translate) @ np.hstack(blocks))
+
+    # Forward blocks: a joint's block lives until its last child has read it.
+    buffer, free, n_buffers = np.zeros(n, np.int64), [], 0
+    for i in range(n):
+        if free:
+            buffer[i] = free.pop()
+        else:
+            buffer[i], n_buffers = n_buffers, n_buffers + 1
+        p = parent[i]
+        if p >= 0 and children[p][-1] == i:
+            free.append(int(buffer[p]))
+        if not children[i]:
+            free.append(int(buffer[i]))
+
     result = AlignedModel(
-        X, M, np.array([j.type != "prismatic" for j in model.joints]), model.joint_parent
+        X, M, revolute, parent, forward, V_in, force, tuple(backward),
+        own_row, slot_row, tau_row, row, buffer, n_buffers,
     )
     _ALIGNED[model] = result
     return result
+
+
+class _Rows:
+    """The arrays of one call, (…, B) each, reused chunk after chunk (a partial last chunk
+    uses their first b columns): the inputs θ (n, B), (θ̈, θ̇) (n, 2, B), then cos θ, sin θ,
+    (θ̇, −θ̇), the forward blocks and the wrench rows."""
+
+    def __init__(self, am: AlignedModel, B: int):
+        n = len(am.parent)
+        self.theta = np.empty((n, B))
+        self.rates = np.empty((n, 2, B))
+        self.c, self.s = np.empty((n, B)), np.empty((n, B))
+        self.rates_j = np.empty((n, 2, 1, B))
+        self.blocks = np.zeros((am.n_buffers, 38, B))
+        # zeros: the 2 scratch rows of a translation slot are never written, and its
+        # parent multiplies them by 0 (which must not meet a NaN of uninitialized memory)
+        self.F = np.zeros((am.n_rows, B))
+        self.t = np.empty((2, 2, B))
+
+
+_LAST_ROWS = threading.local()
+
+
+def _rows(am: AlignedModel, size: int) -> _Rows:
+    """The arrays for chunks of ``size`` samples of ``am``: the last ones this thread used if
+    they fit (touching fresh pages costs about as much as computing a chunk), else new ones."""
+    last = getattr(_LAST_ROWS, "value", None)
+    if last is not None and last[0] is am and last[1] == size:
+        return last[2]
+    rows = _Rows(am, size)
+    _LAST_ROWS.value = (am, size, rows)
+    return rows
+
+
+def _chunk_size(N: int) -> int:
+    """Samples per chunk for N samples: ``CHUNK``, at most N, at least 1."""
+    return max(1, min(CHUNK, N))
+
+
+def _padded(b: int) -> int:
+    """Columns a chunk of b samples is computed on: b rounded up to ``LANES``."""
+    return -(-b // LANES) * LANES
 
 
 def joint_forces_aligned(
@@ -92,16 +283,19 @@ def joint_forces_aligned(
     """τ (N, n) of every moving joint, for theta, theta_d, theta_dd (N, n) and V̇₀ (6,)
     (V₀ = 0), chunk by chunk."""
     N, n = theta.shape
+    am = aligned(model)
+    Vd0 = np.asarray(base_acceleration, dtype=float)
+    size = _chunk_size(N)
+    ws = _rows(am, _padded(size))
     tau = np.empty((N, n))
-    for start in range(0, N, CHUNK):
-        stop = min(start + CHUNK, N)
-        tau[start:stop] = _chunk(
-            aligned(model),
-            np.ascontiguousarray(theta[start:stop].T),
-            np.ascontiguousarray(theta_d[start:stop].T),
-            np.ascontiguousarray(theta_dd[start:stop].T),
-            np.asarray(base_acceleration, dtype=float),
-        ).T
+    for start in range(0, N, size):
+        rows = slice(start, min(start + size, N))
+        b = rows.stop - start
+        ws.theta[:, :b] = theta[rows].T
+        ws.rates[:, 0, :b] = theta_dd[rows].T
+        ws.rates[:, 1, :b] = theta_d[rows].T
+        F = _chunk(am, ws, b, Vd0)
+        tau[rows] = F[am.tau_row, :b].T
     return tau
 
 
@@ -111,108 +305,138 @@ def inverse_dynamics_aligned(
     """τ (N, nq) in coordinates for q, qd, qdd (N, nq), chunk by chunk from the coordinates
     on, so that the extra memory is a few chunks whatever N is."""
     N = q.shape[0]
+    am = aligned(model)
+    Vd0 = np.asarray(base_acceleration, dtype=float)
+    coordinate, multiplier = model.joint_coordinate, model.joint_multiplier[:, None]
+    offset = model.joint_offset[:, None]
+    identity_map = np.array_equal(coordinate, np.arange(model.nq))
+    unit, no_offset = bool(np.all(multiplier == 1.0)), not np.any(offset)
+    # τ_q = Sᵀ τ: each coordinate's own joint force (rows), plus multiplier × the force of
+    # every joint that mimics it.
+    own = np.array([j.coordinate >= 0 for j in model.joints], dtype=bool)
+    own_rows = am.tau_row[own]
+    mimics = [
+        (int(coordinate[i]), float(model.joint_multiplier[i]), int(am.tau_row[i]))
+        for i in np.flatnonzero(~own)
+    ]
+    size = _chunk_size(N)
+    ws = _rows(am, _padded(size))
     tau = np.empty((N, model.nq))
-    for start in range(0, N, CHUNK):
-        rows = slice(start, min(start + CHUNK, N))
-        theta = model.joint_positions(q[rows])
-        theta_d, theta_dd = model.joint_rates(qd[rows]), model.joint_rates(qdd[rows])
-        tau[rows] = model.coordinate_forces(
-            joint_forces_aligned(model, theta, theta_d, theta_dd, base_acceleration)
-        )
+    for start in range(0, N, size):
+        rows = slice(start, min(start + size, N))
+        b = rows.stop - start
+        # θ = m q + offset, θ̇ = m q̇, θ̈ = m q̈, as (n, b) rows.
+        theta, theta_dd, theta_d = ws.theta[:, :b], ws.rates[:, 0, :b], ws.rates[:, 1, :b]
+        for x, x_q in ((theta, q), (theta_d, qd), (theta_dd, qdd)):
+            if identity_map:
+                np.copyto(x, x_q[rows].T)
+            else:
+                np.take(x_q[rows].T, coordinate, axis=0, out=x)
+            if not unit:
+                np.multiply(x, multiplier, out=x)
+        if not no_offset:
+            np.add(theta, offset, out=theta)
+        F = _chunk(am, ws, b, Vd0)
+        tau_q = F[own_rows, :b]
+        for k, m, row in mimics:
+            tau_q[k] += m * F[row, :b]
+        tau[rows] = tau_q.T
     return tau
 
 
-def _chunk(am: AlignedModel, theta: Array, theta_d: Array, theta_dd: Array, Vd0: Array) -> Array:
-    """The recursion on one chunk. Every array is (components, samples); the twist and its
-    derivative travel together as W (6, 2, B) = (V, V̇), so that one matrix product moves
-    both."""
-    n, B = theta.shape
-    c, s = np.cos(theta), np.sin(theta)
-    W_all: list[Array] = [np.empty(0)] * n
-    F: list[Array] = [np.empty(0)] * n
-    tau = np.empty((n, B))
+def _product(A: Array, X: Array, out: Array) -> None:
+    """out = A X (X (…, k, B)), by column blocks that OpenBLAS computes on one thread."""
+    step = max(LANES, SINGLE_THREAD_PRODUCT // (A.shape[0] * A.shape[1]) // LANES * LANES)
+    if X.shape[-1] <= step:
+        np.matmul(A, X, out=out)
+        return
+    for j in range(0, X.shape[-1], step):
+        np.matmul(A, X[..., j : j + step], out=out[..., j : j + step])
+
+
+def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
+    """The recursion on the first b samples of ``ws`` (θ, (θ̈, θ̇) filled in) -> the wrench
+    rows F (n_rows, B) (B = b padded to ``LANES`` with θ = θ̇ = θ̈ = 0), in which row
+    ``tau_row[i]`` is τᵢ.
+
+    Joint i's forward block Z (38, B) holds the rows listed at ``V_ROWS`` (module top)."""
+    n, B = len(am.parent), _padded(b)
+    ws.theta[:, b:B] = 0.0
+    ws.rates[..., b:B] = 0.0
+    theta, rates = ws.theta[:, :B], ws.rates[..., :B]
+    # cos θ, sin θ from t = tan(θ/2), one vectorized transcendental instead of two:
+    # w = 2 / (1 + t²), sin θ = t w, cos θ = 1 − t² w (in place of t and t²)
+    t_half, t_sq = ws.s[:, :B], ws.c[:, :B]
+    np.multiply(theta, 0.5, out=t_half)
+    np.tan(t_half, out=t_half)
+    np.multiply(t_half, t_half, out=t_sq)
+    w = np.add(t_sq, 1.0)
+    np.divide(2.0, w, out=w)
+    s = np.multiply(t_half, w, out=t_half)
+    c = np.multiply(t_sq, w, out=t_sq)
+    np.subtract(1.0, c, out=c)
+    # (θ̇, −θ̇) for the bias term
+    rates_j = ws.rates_j[..., :B]
+    np.copyto(rates_j[:, 0, 0], rates[:, 1])
+    np.negative(rates[:, 1], out=rates_j[:, 1, 0])
+    blocks, F, t = ws.blocks[..., :B], ws.F[:, :B], ws.t[..., :B]
+    # V̇₀ = (−g, 0) in the block's rows (V₀ = 0)
+    base = am.inputs @ Vd0
 
     # Forward recursion: Vᵢ = Ad_{g⁻¹} V_λ + ξ θ̇, V̇ᵢ = ξ θ̈ + Ad_{g⁻¹} V̇_λ − ad_{ξθ̇} Ad_{g⁻¹} V_λ,
-    # with Ad_{g⁻¹} = Ad_{exp(ξθ)⁻¹} Ad_{H⁻¹}.
+    # with Ad_{g⁻¹} = Ad_{exp(ξθ)⁻¹} Ad_{H⁻¹}; then Fᵢ = Mᵢ V̇ᵢ − adᵀ_{Vᵢ} Mᵢ Vᵢ.
     for i in range(n):
         p = am.parent[i]
-        W = np.empty((6, 2, B))
+        Z = blocks[am.buffer[i]]
+        W = Z[18:38].reshape(2, 10, B)  # (V̇, V) × (twist rows, Q rows)
+        # [P; Q] = [X; J X] (V̇_λ, V_λ), with V₀ = 0.
         if p < 0:
-            W[:, 0] = 0.0  # V₀ = 0
-            W[:, 1] = (am.X[i] @ Vd0)[:, None]
+            W[0] = (am.forward[i] @ base)[:, None]
+            W[1] = 0.0
         else:
-            np.matmul(am.X[i], W_all[p].reshape(6, 2 * B), out=W.reshape(6, 2 * B))
+            parent_W = blocks[am.buffer[p]][18:38].reshape(2, 10, B)[:, 0:6]
+            _product(am.forward[i], parent_W, W)
         if am.revolute[i]:
-            _rotate_minus(W, c[i], s[i])
+            # Ad_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (y, −x) on the xy rows P of V̇ and V.
+            np.multiply(W[:, 0:4], c[i], out=W[:, 0:4])
+            np.multiply(W[:, 6:10], s[i], out=W[:, 6:10])
+            np.add(W[:, 0:4], W[:, 6:10], out=W[:, 0:4])
+            # + ξ (θ̈, θ̇) on the ω_z rows.
+            np.add(W[:, 4], rates[i], out=W[:, 4])
+            # − ad_{e_z θ̇} V = θ̇ (y, −x) on both 3-vectors: (V̇_x, V̇_y) += θ̇ (V_y, −V_x).
+            np.multiply(W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], out=t)
+            np.add(W[0, 0:4].reshape(2, 2, B), t, out=W[0, 0:4].reshape(2, 2, B))
         else:
-            _translate_minus(W, theta[i])
-        V, Vd = W[:, 0], W[:, 1]
-        td = theta_d[i]
-        # − ad_{e_k θ̇} Ad_{g⁻¹} V_λ: for ω-type e_z, −θ̇ (e_z × v, e_z × ω); v-type, −θ̇ (e_z × ω, 0).
-        if am.revolute[i]:
-            Vd[0] += td * V[1]
-            Vd[1] -= td * V[0]
-            Vd[3] += td * V[4]
-            Vd[4] -= td * V[3]
-            k = 5
-        else:
-            Vd[0] += td * V[4]
-            Vd[1] -= td * V[3]
-            k = 2
-        Vd[k] += theta_dd[i]
-        V[k] += td
-        W_all[i] = W
-        # Fᵢ = Mᵢ V̇ᵢ − adᵀ_{Vᵢ} Mᵢ Vᵢ, with −adᵀ_V (f, m) = (ω × f, v × f + ω × m).
-        MW = (am.M[i] @ W.reshape(6, 2 * B)).reshape(6, 2, B)
-        h, Fi = MW[:, 0], np.ascontiguousarray(MW[:, 1])
-        Fi[0:3] += _cross(V[3:6], h[0:3])
-        Fi[3:6] += _cross(V[0:3], h[0:3]) + _cross(V[3:6], h[3:6])
-        F[i] = Fi
+            # Ad_{Tz(d)⁻¹}: v ← v − d e_z × ω, (v_x, v_y) += d (ω_y, −ω_x), on V̇ and V.
+            np.multiply(W[:, 6:10:2], theta[i], out=W[:, 6:10:2])
+            np.add(W[:, 1:4:2], W[:, 6:10:2], out=W[:, 1:4:2])
+            # + ξ (θ̈, θ̇) on the v_z rows.
+            np.add(W[:, 5], rates[i], out=W[:, 5])
+            # − ad_{e_z θ̇} V = −θ̇ (e_z × ω, 0): (v̇_x, v̇_y) += θ̇ (ω_y, −ω_x).
+            np.multiply(W[1, 2::-2], rates_j[i, :, 0], out=t[0])
+            np.add(W[0, 1:4:2], t[0], out=W[0, 1:4:2])
+        # Products ω_k V_j (rows 0..17), then Fᵢ = [Cᵢ | Mᵢ] [ω_k V_j; V̇ᵢ].
+        V = Z[28:34]
+        np.multiply(V[0:5:2, None], V, out=Z[0:18].reshape(3, 6, B))
+        _product(am.force[i], Z[0:24], F[am.own_row[i] : am.own_row[i] + 6])
 
-    # Backward recursion: τᵢ = ξᵢᵀ Fᵢ; F_λ += Adᵀ_{H⁻¹} Adᵀ_{exp(ξθ)⁻¹} Fᵢ.
+    # Backward recursion: τᵢ = ξᵢᵀ Fᵢ, F_λ += Adᵀ_{H⁻¹} Adᵀ_{exp(ξθ)⁻¹} Fᵢ. The slot of i in λ(i)
+    # gets [I; E] Fᵢ with Fᵢ = [I | X̃ᵀ_c ...] (own F; children's slots), then the rotation.
     for i in reversed(range(n)):
-        Fi = F[i]
-        tau[i] = Fi[5] if am.revolute[i] else Fi[2]
-        p = am.parent[i]
-        if p >= 0:
-            if am.revolute[i]:
-                _rotate_plus(Fi, c[i], s[i])
-            else:
-                _translate_plus_wrench(Fi, theta[i])
-            F[p] += am.X[i].T @ Fi
-    return tau
-
-
-def _cross(a: Array, b: Array) -> Array:
-    """a × b for (3, B) component rows."""
-    return np.stack(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
-
-
-def _rotate_minus(W: Array, c: Array, s: Array) -> None:
-    """W ← Ad_{Rz(θ)⁻¹} W in place: both 3-vectors turned by Rz(−θ)."""
-    for k in (0, 3):
-        x, y = W[k].copy(), W[k + 1]
-        W[k] = c * x + s * y
-        W[k + 1] = c * y - s * x
-
-
-def _rotate_plus(F: Array, c: Array, s: Array) -> None:
-    """F ← Adᵀ_{Rz(θ)⁻¹} F in place: both 3-vectors turned by Rz(θ)."""
-    for k in (0, 3):
-        x, y = F[k].copy(), F[k + 1]
-        F[k] = c * x - s * y
-        F[k + 1] = s * x + c * y
-
-
-def _translate_minus(W: Array, d: Array) -> None:
-    """W ← Ad_{Tz(d)⁻¹} W in place: v ← v − (d e_z) × ω."""
-    W[0] += d * W[4]
-    W[1] -= d * W[3]
-
-
-def _translate_plus_wrench(F: Array, d: Array) -> None:
-    """F ← Adᵀ_{Tz(d)⁻¹} F in place: m ← m + (d e_z) × f."""
-    F[3] -= d * F[1]
-    F[4] += d * F[0]
+        K = am.backward[i]
+        stack = F[am.own_row[i] : am.own_row[i] + K.shape[1]]
+        Y = F[am.slot_row[i] : am.slot_row[i] + K.shape[0]]
+        _product(K, stack, Y)
+        if am.parent[i] < 0:
+            continue  # only τ (a z row, which the rotation leaves alone) is needed
+        if am.revolute[i]:
+            # Adᵀ_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (−y, x) on f and m.
+            np.multiply(Y[0:4], c[i], out=Y[0:4])
+            np.multiply(Y[6:10], s[i], out=Y[6:10])
+            np.add(Y[0:4], Y[6:10], out=Y[0:4])
+        else:
+            # Adᵀ_{Tz(d)⁻¹}: m ← m + d e_z × f, i.e. (m_x, m_y) += d (−f_y, f_x).
+            np.multiply(Y[6:8], theta[i], out=Y[6:8])
+            np.add(Y[2:4], Y[6:8], out=Y[2:4])
+    # τᵢ is the m_z (revolute) or f_z (prismatic) row am.tau_row[i] of F.
+    return F
