@@ -680,17 +680,16 @@ def markdown(res: dict) -> str:
 
 
 def update_readme(md: str) -> None:
-    """Put the generated tables between the markers of benchmarks/README.md."""
-    readme = HERE / "README.md"
-    if not readme.exists():
-        return
-    text = readme.read_text()
-    if README_BEGIN not in text or README_END not in text:
-        return
+    """Put the generated tables between the markers of benchmarks/README.md and of the
+    project README's performance section."""
     body = md.split("\n", 2)[2]  # without the title
-    head, rest = text.split(README_BEGIN, 1)
-    _, tail = rest.split(README_END, 1)
-    readme.write_text(f"{head}{README_BEGIN}\n{body}\n{README_END}{tail}")
+    for readme in (HERE / "README.md", ROOT / "README.md"):
+        text = readme.read_text() if readme.exists() else ""
+        if README_BEGIN not in text or README_END not in text:
+            continue
+        head, rest = text.split(README_BEGIN, 1)
+        _, tail = rest.split(README_END, 1)
+        readme.write_text(f"{head}{README_BEGIN}\n{body}\n{README_END}{tail}")
 
 
 # --------------------------------------------------------------------------- main
