@@ -93,6 +93,29 @@ def test_forward_dynamics_equals_cholesky_reference(model, monkeypatch):
     )
 
 
+@pytest.mark.parametrize("model", MODELS)
+def test_forward_dynamics_of_one_state(model):
+    """One state takes its own path (M from the columns ID(q, 0, e_j) of the low-latency
+    inverse dynamics): equal to the batched path, sample by sample, to rounding."""
+    q, qd, tau = random_states(model, 4, seed=13)
+    try:
+        batched = urdfdyn.forward_dynamics(model, q, qd, tau)
+    except urdfdyn.SingularMassMatrixError as e:
+        with pytest.raises(urdfdyn.SingularMassMatrixError) as info:
+            urdfdyn.forward_dynamics(model, q[0], qd[0], tau[0])
+        assert str(info.value) == str(e), "forward dynamics of one state: message differs"
+        return
+    M = lagrangian._mass_matrix_property2(model, q)
+    cond = float(np.max(np.linalg.cond(M))) if model.nq else 1.0
+    for k in range(len(q)):
+        one = urdfdyn.forward_dynamics(model, q[k], qd[k], tau[k])
+        assert one.shape == (model.nq,), f"{model.name}: one-state qdd shape {one.shape}"
+        err = _relative_error(one, batched[k])
+        assert err <= max(1e-10, 1e-15 * cond), (
+            f"{model.name}: one-state forward dynamics differs by {err:.2e} at sample {k}"
+        )
+
+
 def _model(erd_dir, relative, mimic=True):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", urdfdyn.UrdfWarning)
