@@ -1,7 +1,7 @@
 """The fast paths against the plain recursion (urdfdyn.dynamics.joint_forces).
 
 - the chunked recursion (urdfdyn.fast) for long trajectories,
-- the all-joints-at-once root-frame path (urdfdyn.fast_small) for a few states,
+- the all-joints-at-once root-frame path (urdfdyn.fast_small) for one state,
 - the dispatch of urdfdyn.inverse_dynamics between them: N = 1, 2, the small-batch threshold,
   the chunk size ± 1, any batch shape (..., nq),
 - batch_states, whose one-sum finiteness check must keep the old errors.
@@ -78,7 +78,7 @@ def test_aligned_recursion_equals_plain(model, monkeypatch):
 
 
 @pytest.mark.parametrize("model", MODELS)
-def test_small_batch_path_equals_plain(model):
+def test_one_state_path_equals_plain(model):
     q, qd, qdd = random_states(model, 5, seed=6)
     theta, theta_d, theta_dd = (
         model.joint_positions(q),
@@ -87,12 +87,55 @@ def test_small_batch_path_equals_plain(model):
     )
     Vd0 = dynamics.base_acceleration((0.3, -1.0, -9.81))
     plain = dynamics.joint_forces(model, theta, theta_d, theta_dd, base_acceleration=Vd0)
-    small = fast_small.joint_forces_small(model, theta, theta_d, theta_dd, Vd0)
-    err = np.max(np.abs(small - plain) / (1 + np.abs(plain)), initial=0.0)
-    assert err <= TOLERANCE, f"{model.name}: small-batch joint forces differ by {err:.2e}"
-    tau_q = fast_small.inverse_dynamics_small(model, q, qd, qdd, Vd0)
-    err = _error(tau_q, model.coordinate_forces(plain))
-    assert err <= TOLERANCE, f"{model.name}: small-batch coordinate forces differ by {err:.2e}"
+    for k in range(5):
+        small = fast_small.joint_forces_small(model, theta[k], theta_d[k], theta_dd[k], Vd0)
+        err = _error(small, plain[k])
+        assert err <= TOLERANCE, f"{model.name}: one-state joint forces differ by {err:.2e}"
+        tau_q = fast_small.inverse_dynamics_one(model, q[k], qd[k], qdd[k], Vd0)
+        err = _error(tau_q, model.coordinate_forces(plain[k]))
+        assert err <= TOLERANCE, f"{model.name}: one-state coordinate forces differ by {err:.2e}"
+
+
+def test_one_state_inputs_other_than_float64_arrays(erd_dir):
+    # lists, float32 and int arrays, read-only and strided arrays take the checked path (or
+    # the small one) and give the same τ; a huge finite state whose sum overflows is accepted
+    model = urdfdyn.load(erd_dir / "panda_description/urdf/panda.urdf")
+    q, qd, qdd = random_states(model, 1, seed=14)
+    q, qd, qdd = q[0], qd[0], qdd[0]
+    ref = _plain(model, q, qd, qdd)
+    assert fast_small.inverse_dynamics_one(model, q.tolist(), qd, qdd, dynamics.GRAVITY) is None
+    strided = np.repeat(q, 2)[::2]
+    readonly = qdd.copy()
+    readonly.flags.writeable = False
+    for states in (
+        (q.tolist(), qd.tolist(), qdd.tolist()),
+        (q.astype(np.float32).astype(float), qd, qdd),
+        (strided, qd, readonly),
+        (np.zeros(model.nq, dtype=int), qd, qdd),
+    ):
+        expected = _plain(model, *(np.asarray(s, float) for s in states))
+        tau = urdfdyn.inverse_dynamics(model, *states)
+        assert tau.shape == (model.nq,), "one-state tau shape"
+        assert _error(tau, expected) <= TOLERANCE, "one-state tau for other input types"
+    assert _error(urdfdyn.inverse_dynamics(model, q, qd, qdd), ref) <= TOLERANCE, "one state"
+    huge = np.full(model.nq, 1e308)
+    with np.errstate(over="ignore", invalid="ignore"):
+        tau = urdfdyn.inverse_dynamics(model, huge, huge, np.zeros(model.nq))
+    assert tau.shape == (model.nq,), "one-state tau shape for a huge state"
+    for name, position in (("q", 0), ("qd", 1), ("qdd", 2)):
+        states = [q.copy(), qd.copy(), qdd.copy()]
+        states[position][3] = np.nan
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # no RuntimeWarning from computing with it
+            with pytest.raises(urdfdyn.TrajectoryError, match=rf"^{name}: non-finite value nan"):
+                urdfdyn.inverse_dynamics(model, *states)
+        states[position][3] = np.inf
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            with pytest.raises(urdfdyn.TrajectoryError, match=rf"^{name}: non-finite value inf"):
+                urdfdyn.inverse_dynamics(model, *states)
+    with pytest.raises(urdfdyn.TrajectoryError, match=r"q: expected shape"):
+        urdfdyn.inverse_dynamics(model, q[:3], qd, qdd)
 
 
 def _dispatch_models(erd_dir):

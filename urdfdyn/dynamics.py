@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import SingularMassMatrixError, TrajectoryError
 from .fast import inverse_dynamics_aligned
-from .fast_small import inverse_dynamics_small
+from .fast_small import inverse_dynamics_one
 from .kinematics import forward_pass
 from .model import Model
 from .spatial import Ad_inv_T_wrench, ad_T
@@ -58,15 +58,22 @@ def inverse_dynamics(
     >>> float(inverse_dynamics(m, [np.pi / 2], [0.0], [1.0])[0])   # m l² θ̈ + m g l sin θ
     70.86
     """
-    q, qd, qdd = batch_states(model, q=q, qd=qd, qdd=qdd)
     Vd0 = base_acceleration(gravity)
     if tool_wrenches is None:
+        # One state, float64 arrays (nq,): the same equations over all joints at once, in the
+        # root frame, a fixed few dozen numpy calls (urdfdyn.fast_small). It agrees with the
+        # chunked recursion to rounding; batches never take it, so that a sample's τ does not
+        # depend, to the bit, on the batch it is computed in. (None for other inputs or a
+        # non-finite entry: batch_states below converts them or names the entry.)
+        tau = inverse_dynamics_one(model, q, qd, qdd, Vd0)
+        if tau is not None:
+            return tau
+    q, qd, qdd = batch_states(model, q=q, qd=qd, qdd=qdd)
+    if tool_wrenches is None:
         if q.ndim == 1:
-            # One state: the same equations over all joints at once, in the root frame, a
-            # fixed few dozen numpy calls (urdfdyn.fast_small). It agrees with the chunked
-            # recursion to rounding; batches never take it, so that a sample's τ does not
-            # depend, to the bit, on the batch it is computed in.
-            return inverse_dynamics_small(model, q[None], qd[None], qdd[None], Vd0)[0]
+            tau = inverse_dynamics_one(model, q, qd, qdd, Vd0)
+            if tau is not None:
+                return tau
         # The same recursion arranged for throughput, chunk by chunk (urdfdyn.fast).
         shape = q.shape
         n_samples = math.prod(shape[:-1])

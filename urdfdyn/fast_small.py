@@ -43,28 +43,31 @@ _IDENTITY = np.eye(6)
 @dataclass(frozen=True)
 class SmallModel:
     """Constants, in the aligned joint frames of :func:`urdfdyn.fast.aligned` (every joint
-    axis is z, so Sᵢ is a column of Pᵢ): ``local`` (n, 4, 36) with
-    Ad_{g_{λ(i),i}(θ)} = Σ_k b_k local[i, k] for b = (1, cos θ, sin θ, θ); ``jumps`` the
-    ancestor index arrays of the doubling scan (index n: the root, identity);
-    ``twist_entries`` (6n,) the entries of the flattened P that are S̃ = Π Pᵢ ξᵢ;
-    ``ancestry`` A and ``descent`` Aᵀ (n, n) as floats, ``descent_base`` [Aᵀ | 1] (n, n+1);
-    ``ad_table`` (36, 6) with Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table; ``force`` (n, 6, 42) with
-    F̃ = Π (M V̇ − adᵀ_V M V) = force [Ṽ̇; vec(Ṽ Ṽᵀ)]; ``coordinates`` Sᵀ (nq, n) and
-    ``offset`` (n,) of θ = q Sᵀ + offset; ``state_map`` (3 nq, 6n) and ``state_offset``
-    (n, 6) with (q, q̇, q̈) state_map + state_offset = (1, θ, θ, θ, θ̇, θ̈) of every joint."""
+    axis is z, so Sᵢ is a column of Pᵢ).
 
-    local: Array
+    ``state_map`` (3 nq + 7, 6 (n + 1) + 6): x = (q, q̇, q̈, V̇₀, 1) -> the rows
+    (cos θ, sin θ, 1, θ, θ̇, θ̈) of every joint before the cosine and sine (the root, row n:
+    θ = 0), then Ṽ̇₀ = Π V̇₀. ``pair`` (n, 16, 36):
+    P¹ᵢ = Ad_{g_{λ(λ(i)),i}} = Σ_kl b_k(θ_λ(i)) b_l(θᵢ) pair[i, 4k + l] for the basis
+    b = (cos θ, sin θ, 1, θ), with Ad_{g_{λ(i),i}(θ)} = Σ_k b_k E_k (the root's E = (0, 0, 1, 0));
+    ``parent`` (n,) λ(i) (n for the root); ``jumps`` the ancestor index arrays of the rest of
+    the doubling scan (index n: the root, identity); ``twist_entries`` (6n,) the entries of
+    the flattened P that are S̃ = Π Pᵢ ξᵢ; ``ancestry`` A and ``descent`` Aᵀ (n, n) as
+    floats; ``ad_table`` (36, 6) with Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table; ``force``
+    (n, 6, 42) with F̃ = Π (M V̇ − adᵀ_V M V) = force [Ṽ̇; vec(Ṽ Ṽᵀ)]; ``coordinate_rows``
+    (6n, nq) the rows of Sᵀ repeated 6 times: τ_q = vec(S̃ ∘ F̃^s_tot) coordinate_rows."""
+
+    nq: int
+    state_map: Array
+    pair: Array
+    parent: NDArray[np.int64]
     jumps: tuple[NDArray[np.int64], ...]
     twist_entries: NDArray[np.int64]
     ancestry: Array
-    descent_base: Array
     descent: Array
     ad_table: Array
     force: Array
-    coordinates: Array
-    state_map: Array
-    state_offset: Array
-    offset: Array
+    coordinate_rows: Array
 
 
 _SMALL: WeakKeyDictionary[Model, SmallModel] = WeakKeyDictionary()
@@ -77,41 +80,50 @@ def small_model(model: Model) -> SmallModel:
     except KeyError:
         pass
     am = aligned(model)
-    n = model.n_joints
-    # Ad_{g_{λ(i),i}(θ)} = Ad_H Ad_{exp(e_z θ)}, Ad_{exp} = E₀ + cos θ E₁ + sin θ E₂ + θ E₃:
+    n, nq = model.n_joints, model.nq
+    # Ad_{g_{λ(i),i}(θ)} = Ad_H Ad_{exp(e_z θ)}, Ad_{exp} = cos θ E_c + sin θ E_s + E_1 + θ E_θ:
     # blockdiag(Rz(θ), Rz(θ)) for a rotation, [[I, θ ẑ], [0, I]] for a translation.
     z_hat = hat([0.0, 0.0, 1.0])
     rotation = np.zeros((4, 6, 6))
-    rotation[0] = np.diag([0.0, 0, 1, 0, 0, 1])
-    rotation[1] = np.diag([1.0, 1, 0, 1, 1, 0])
-    rotation[2, :3, :3] = rotation[2, 3:, 3:] = z_hat
+    rotation[0] = np.diag([1.0, 1, 0, 1, 1, 0])
+    rotation[1, :3, :3] = rotation[1, 3:, 3:] = z_hat
+    rotation[2] = np.diag([0.0, 0, 1, 0, 0, 1])
     translation = np.zeros((4, 6, 6))
-    translation[0] = np.eye(6)
+    translation[2] = np.eye(6)
     translation[3, :3, 3:] = z_hat
-    local = np.zeros((n, 4, 36))
+    local = np.zeros((n + 1, 4, 6, 6))
+    local[n, 2] = np.eye(6)  # the root: Ad = 1 whatever its basis
     for i in range(n):
-        Ad_H = np.linalg.inv(am.X[i])
-        local[i] = (Ad_H @ (rotation if am.revolute[i] else translation)).reshape(4, 36)
-    # Doubling scan: after step k every Pᵢ is the product over its 2ᵏ nearest ancestors.
-    ancestor = np.append(np.where(model.joint_parent < 0, n, model.joint_parent), n)
+        local[i] = np.linalg.inv(am.X[i]) @ (rotation if am.revolute[i] else translation)
+    # P¹ᵢ = Ad_{g_{λ(i)}} Ad_{g_i} = Σ_kl b_k(θ_λ(i)) b_l(θᵢ) E^λ(i)_k E^i_l
+    parent = np.where(model.joint_parent < 0, n, model.joint_parent)
+    pair = np.einsum("ikab,ilbc->iklac", local[parent], local[:n]).reshape(n, 16, 36)
+    # Doubling scan from P¹: after step k every Pᵢ is the product over its 2ᵏ⁺¹ nearest
+    # ancestors (ancestor[i]: the 2ᵏ⁺¹-th ancestor, n past the root)
+    ancestor = np.append(parent, n)
+    ancestor = ancestor[ancestor]
     depth = np.zeros(n, np.int64)
     for i in range(n):
         p = model.joint_parent[i]
         depth[i] = 1 if p < 0 else depth[p] + 1
-    jumps, reach = [], 1
+    jumps, reach = [], 2
     while reach < depth.max(initial=0):
         jumps.append(ancestor[:n].copy())
         ancestor = ancestor[ancestor]
         reach *= 2
-    # (q, q̇, q̈) -> (1, θ, θ, θ, θ̇, θ̈) per joint: θ = q Sᵀ + offset, θ̇ = q̇ Sᵀ, θ̈ = q̈ Sᵀ
-    S_T, nq = model.coordinate_matrix.T, model.nq
-    state_map = np.zeros((3, nq, n, 6))
-    state_map[0, :, :, 1] = state_map[0, :, :, 2] = state_map[0, :, :, 3] = S_T
-    state_map[1, :, :, 4] = S_T
-    state_map[2, :, :, 5] = S_T
-    state_offset = np.zeros((n, 6))
-    state_offset[:, 0] = 1.0
-    state_offset[:, 1:4] = model.joint_offset[:, None]
+    # x = (q, q̇, q̈, V̇₀, 1) -> rows (θ, θ, 1, θ, θ̇, θ̈) with θ = q Sᵀ + offset, θ̇ = q̇ Sᵀ,
+    # θ̈ = q̈ Sᵀ; the root row (0, 0, 1, 0, 0, 0); Ṽ̇₀ = Π V̇₀
+    S_T = model.coordinate_matrix.T
+    joints = np.zeros((3 * nq + 7, n + 1, 6))
+    for column in (0, 1, 3):
+        joints[:nq, :n, column] = S_T
+        joints[-1, :n, column] = model.joint_offset
+    joints[nq : 2 * nq, :n, 4] = S_T
+    joints[2 * nq : 3 * nq, :n, 5] = S_T
+    joints[-1, :, 2] = 1.0
+    base = np.zeros((3 * nq + 7, 6))
+    base[3 * nq + SWAP, np.arange(6)] = 1.0
+    state_map = np.hstack([joints.reshape(3 * nq + 7, 6 * (n + 1)), base])
     A = ancestry(model).astype(float)
     # S̃ᵢ = Π Pᵢ ξᵢ: entries (SWAP[r], 5) (ξ = (0, e_z)) or (SWAP[r], 2) (ξ = (e_z, 0)) of Pᵢ
     column = np.where(am.revolute, 5, 2)
@@ -124,81 +136,100 @@ def small_model(model: Model) -> SmallModel:
         Q = np.stack([-ad(e[a]).T @ M @ e[b] for a in SWAP for b in SWAP], axis=1)
         force[i] = np.hstack([M[SWAP][:, SWAP], Q[SWAP]])
     result = SmallModel(
-        local=local,
+        nq=nq,
+        state_map=state_map,
+        pair=pair,
+        parent=parent,
         jumps=tuple(jumps),
         twist_entries=twist_entries,
         ancestry=A,
-        descent_base=np.hstack([A.T, np.ones((n, 1))]),
         descent=A.T.copy(),
         ad_table=ad_table,
         force=force,
-        coordinates=model.coordinate_matrix.T.copy(),
-        state_map=state_map.reshape(3 * model.nq, 6 * n),
-        state_offset=state_offset,
-        offset=model.joint_offset.copy(),
+        coordinate_rows=np.repeat(model.coordinate_matrix, 6, axis=0),
     )
     _SMALL[model] = result
     return result
 
 
-def inverse_dynamics_small(
-    model: Model, q: Array, qd: Array, qdd: Array, base_acceleration: Array
-) -> Array:
-    """τ (B, nq) for q, qd, qdd (B, nq) and V̇₀ (6,): coordinates in and out."""
+_ONE = np.ones(1)
+
+
+def inverse_dynamics_one(
+    model: Model, q: object, qd: object, qdd: object, base_acceleration: Array
+) -> Array | None:
+    """τ (nq,) for one state q, qd, qdd: float64 arrays (nq,), and V̇₀ (6,). None when the
+    state is not that or an entry is not finite: the caller's batch_states then converts it
+    or names the bad entry."""
     sm = small_model(model)
-    B, n = q.shape[0], len(sm.offset)
-    # (1, θ, θ, θ, θ̇, θ̈) of every joint, θ = q Sᵀ + offset, θ̇ = q̇ Sᵀ, θ̈ = q̈ Sᵀ; then
-    # b = (1, cos θ, sin θ, θ) and (θ̇, θ̈) are views of it
-    joint = (np.concatenate((q, qd, qdd), axis=1) @ sm.state_map).reshape(B, n, 6)
-    joint += sm.state_offset
-    np.cos(joint[..., 1], out=joint[..., 1])
-    np.sin(joint[..., 2], out=joint[..., 2])
-    basis, rates = joint[..., None, 0:4], joint[..., 4:6, None]
-    return _forces(sm, basis, rates, base_acceleration) @ sm.coordinates.T
+    one = (sm.nq,)
+    if not (
+        type(q) is type(qd) is type(qdd) is np.ndarray
+        and q.shape == qd.shape == qdd.shape == one  # type: ignore[attr-defined]
+        and q.dtype == qd.dtype == qdd.dtype == np.float64  # type: ignore[attr-defined]
+    ):
+        return None
+    x = np.concatenate((q, qd, qdd, base_acceleration, _ONE))  # type: ignore[arg-type]
+    if np.count_nonzero(np.isfinite(x)) < len(x):
+        return None
+    # the rows (θ, θ, 1, θ, θ̇, θ̈) of every joint, and Ṽ̇₀
+    y = x @ sm.state_map
+    n = len(sm.parent)
+    joint = y[: 6 * (n + 1)].reshape(n + 1, 6)
+    # b = (cos θ, sin θ, 1, θ)
+    np.cos(joint[:, 0], out=joint[:, 0])
+    np.sin(joint[:, 1], out=joint[:, 1])
+    return _forces(sm, joint, y[-6:]).reshape(6 * n) @ sm.coordinate_rows
 
 
 def joint_forces_small(
     model: Model, theta: Array, theta_d: Array, theta_dd: Array, base_acceleration: Array
 ) -> Array:
-    """τ (B, n) of every moving joint for theta, theta_d, theta_dd (B, n) and V̇₀ (6,)."""
+    """τ (n,) of every moving joint for one state theta, theta_d, theta_dd (n,) and V̇₀ (6,)."""
     sm = small_model(model)
-    basis = np.stack([np.ones_like(theta), np.cos(theta), np.sin(theta), theta], -1)
-    rates = np.stack([theta_d, theta_dd], -1)[..., None]
-    return _forces(sm, basis[..., None, :], rates, base_acceleration)
+    n = len(sm.parent)
+    joint = np.zeros((n + 1, 6))
+    joint[:, 2] = 1.0
+    joint[:n, 0], joint[:n, 1], joint[:n, 3] = np.cos(theta), np.sin(theta), theta
+    joint[:n, 4], joint[:n, 5] = theta_d, theta_dd
+    return _forces(sm, joint, np.asarray(base_acceleration, float)[SWAP]).sum(axis=1)
 
 
-def _forces(sm: SmallModel, basis: Array, rates: Array, base_acceleration: Array) -> Array:
-    """τ (B, n) from b (B, n, 1, 4) and (θ̇, θ̈) (B, n, 2, 1)."""
-    B, n = basis.shape[:2]
-    # Ad_{g_{λ(i),i}} = Σ_k b_k local_k, and the root's identity at index n (two buffers
-    # for the scan)
-    P2 = np.empty((2, B, n + 1, 6, 6))
-    P2[:, :, n] = _IDENTITY
-    np.matmul(basis, sm.local, out=P2[0, :, :n].reshape(B, n, 1, 36))
+def _forces(sm: SmallModel, joint: Array, base_acceleration: Array) -> Array:
+    """S̃ᵢ ∘ F̃^s_tot,i (n, 6) (τᵢ is row i's sum) from the rows (cos θ, sin θ, 1, θ, θ̇, θ̈) (n + 1, 6) (the root
+    last) and Ṽ̇₀ = Π V̇₀ (6,)."""
+    n = len(sm.parent)
+    # b_k(θ_λ(i)) b_l(θᵢ) (n, 16), and P¹ᵢ = Ad_{g_{λ(λ(i)),i}} from them, into the first of
+    # two scan buffers (the root's identity at index n)
+    basis = joint[:, :4]
+    pairs = basis.take(sm.parent, axis=0)[:, :, None] * basis[:n, None, :]
+    P2 = np.empty((2, n + 1, 6, 6))
+    P2[:, n] = _IDENTITY
+    np.matmul(pairs.reshape(n, 1, 16), sm.pair, out=P2[0, :n].reshape(n, 1, 36))
     # Pᵢ = Ad_{g_{0i}} = P_λ(i) Ad_{g_{λ(i),i}}, by doubling over the ancestry
-    for step, ancestor in enumerate(sm.jumps):
-        old, new = P2[step % 2], P2[1 - step % 2]
-        np.matmul(old.take(ancestor, axis=1), old[:, :n], out=new[:, :n])
-    P = P2[len(sm.jumps) % 2, :, :n]
+    old, new = P2
+    for ancestor in sm.jumps:
+        np.matmul(old.take(ancestor, axis=0), old[:n], out=new[:n])
+        old, new = new, old
+    P = old[:n]
     # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ; (S̃ θ̇, S̃ θ̈)
-    S = P.reshape(B, n * 36).take(sm.twist_entries, axis=1).reshape(B, n, 6)
-    S_rates = S[..., None, :] * rates
-    # Ṽ^s = Aᵀ (S̃ θ̇); Ṽ̇^s = [Aᵀ | 1] (S̃ θ̈ + ad_{V^s} S̃ θ̇; V̇₀) (rows 0 and 1 of X)
-    X = np.empty((B, n, 2, 6))
-    np.matmul(sm.descent, S_rates[..., 0, :], out=X[..., 0, :])
-    Vd_terms = np.empty((B, n + 1, 6))
-    Vd_terms[:, n] = base_acceleration[SWAP]
-    products = (X[..., 0, :, None] * S_rates[..., 0, None, :]).reshape(B, n, 36)
-    np.matmul(products, sm.ad_table, out=Vd_terms[:, :n])
-    np.add(Vd_terms[:, :n], S_rates[..., 1, :], out=Vd_terms[:, :n])
-    np.matmul(sm.descent_base, Vd_terms, out=X[..., 1, :])
+    S = P.reshape(n * 36).take(sm.twist_entries).reshape(n, 6)
+    S_rates = S[:, None, :] * joint[:n, 4:6, None]
+    # Ṽ^s = Aᵀ (S̃ θ̇); Ṽ̇^s = Aᵀ (S̃ θ̈ + ad_{V^s} S̃ θ̇) + Ṽ̇₀ (rows 0 and 1 of X)
+    X = np.empty((n, 2, 6))
+    V, Vd = X[:, 0], X[:, 1]
+    np.matmul(sm.descent, S_rates[:, 0], out=V)
+    Vd_terms = (V[:, :, None] * S_rates[:, 0, None, :]).reshape(n, 36) @ sm.ad_table
+    Vd_terms += S_rates[:, 1]
+    np.matmul(sm.descent, Vd_terms, out=Vd)
+    Vd += base_acceleration
     # body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇), then z = [Ṽ̇; vec(Ṽ Ṽᵀ)] (from another array than z:
     # numpy copies operands that share memory with the output)
     Xb = X @ P
-    z = np.empty((B, n, 42))
-    np.copyto(z[..., :6], Xb[..., 1, :])
-    np.multiply(Xb[..., 0, :, None], Xb[..., 0, None, :], out=z[..., 6:].reshape(B, n, 6, 6))
+    z = np.empty((n, 42, 1))
+    z[:, :6, 0] = Xb[:, 1]
+    np.multiply(Xb[:, 0, :, None], Xb[:, 0, None, :], out=z[:, 6:, 0].reshape(n, 6, 6))
     # F̃ = force z; F̃^s = P F̃, carried to every ancestor: F̃^s_tot = A F̃^s
-    F_tot = sm.ancestry @ (P @ (sm.force @ z[..., None]))[..., 0]
-    # τᵢ = S̃ᵢᵀ F̃^s_tot,i
-    return (S[..., None, :] @ F_tot[..., None])[..., 0, 0]
+    F_tot = sm.ancestry @ (P @ (sm.force @ z)).reshape(n, 6)
+    # τᵢ = S̃ᵢᵀ F̃^s_tot,i, as the terms of the sums
+    return S * F_tot
