@@ -37,30 +37,30 @@ Array = NDArray[np.float64]
 SWAP = np.array([3, 4, 5, 0, 1, 2])
 """Π: (v, ω) -> (ω, v), and (f, m) -> (m, f)."""
 
-_IDENTITY = np.eye(6)
 
 
 @dataclass(frozen=True)
 class SmallModel:
     """Constants, in the aligned joint frames of :func:`urdfdyn.fast.aligned` (every joint
-    axis is z, so Sᵢ is a column of Pᵢ).
+    axis is z, so Sᵢ is a column of Pᵢ); index n stands for the root (Ad = 1), m = n + 1.
 
-    ``state_map`` (3 nq + 7, 6 (n + 1) + 6): x = (q, q̇, q̈, V̇₀, 1) -> the rows
-    (cos θ, sin θ, 1, θ, θ̇, θ̈) of every joint before the cosine and sine (the root, row n:
-    θ = 0), then Ṽ̇₀ = Π V̇₀. ``pair`` (n, 16, 36):
-    P¹ᵢ = Ad_{g_{λ(λ(i)),i}} = Σ_kl b_k(θ_λ(i)) b_l(θᵢ) pair[i, 4k + l] for the basis
-    b = (cos θ, sin θ, 1, θ), with Ad_{g_{λ(i),i}(θ)} = Σ_k b_k E_k (the root's E = (0, 0, 1, 0));
-    ``parent`` (n,) λ(i) (n for the root); ``jumps`` the ancestor index arrays of the rest of
-    the doubling scan (index n: the root, identity); ``twist_entries`` (6n,) the entries of
-    the flattened P that are S̃ = Π Pᵢ ξᵢ; ``ancestry`` A and ``descent`` Aᵀ (n, n) as
-    floats; ``ad_table`` (36, 6) with Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table; ``force``
-    (n, 6, 42) with F̃ = Π (M V̇ − adᵀ_V M V) = force [Ṽ̇; vec(Ṽ Ṽᵀ)]; ``coordinate_rows``
-    (6n, nq) the rows of Sᵀ repeated 6 times: τ_q = vec(S̃ ∘ F̃^s_tot) coordinate_rows."""
+    ``state_map`` (3 nq + 7, 10 m + 6): x = (q, q̇, q̈, V̇₀, 1) -> blocks of m entries
+    (θ_λ, θ, θ_λ, θ, 1, 1, θ_λ, θ, θ̇, θ̈) (θ_λ(i) the parent's angle, 0 for the root), the
+    first two to be cosines and the next two sines, so that the blocks are the basis
+    b = (cos θ, sin θ, 1, θ) of the parent and of the joint interleaved; then Ṽ̇₀ = Π V̇₀.
+    ``pair`` (m, 16, 36): P¹ᵢ = Ad_{g_{λ(λ(i)),i}} = Σ_kl b_k(θ_λ(i)) b_l(θᵢ) pair[i, 4k + l]
+    where Ad_{g_{λ(i),i}(θ)} = Σ_k b_k E_k (the root's E = (0, 0, 1, 0)). ``jumps`` (m,) the
+    ancestor index arrays of the rest of the doubling scan; ``twist_entries`` (6n,) the
+    entries of the flattened P that are S̃ = Π Pᵢ ξᵢ; ``ancestry`` A and ``descent`` Aᵀ
+    (n, n) as floats; ``ad_table`` (36, 6) with Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table;
+    ``force`` (n, 6, 48) with F̃ = Π (M V̇ − adᵀ_V M V) = force [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)];
+    ``coordinate_rows`` (6n, nq) the rows of Sᵀ repeated 6 times:
+    τ_q = vec(S̃ ∘ F̃^s_tot) coordinate_rows."""
 
     nq: int
+    n: int
     state_map: Array
     pair: Array
-    parent: NDArray[np.int64]
     jumps: tuple[NDArray[np.int64], ...]
     twist_entries: NDArray[np.int64]
     ancestry: Array
@@ -81,6 +81,7 @@ def small_model(model: Model) -> SmallModel:
         pass
     am = aligned(model)
     n, nq = model.n_joints, model.nq
+    m = n + 1
     # Ad_{g_{λ(i),i}(θ)} = Ad_H Ad_{exp(e_z θ)}, Ad_{exp} = cos θ E_c + sin θ E_s + E_1 + θ E_θ:
     # blockdiag(Rz(θ), Rz(θ)) for a rotation, [[I, θ ẑ], [0, I]] for a translation.
     z_hat = hat([0.0, 0.0, 1.0])
@@ -91,55 +92,63 @@ def small_model(model: Model) -> SmallModel:
     translation = np.zeros((4, 6, 6))
     translation[2] = np.eye(6)
     translation[3, :3, 3:] = z_hat
-    local = np.zeros((n + 1, 4, 6, 6))
+    local = np.zeros((m, 4, 6, 6))
     local[n, 2] = np.eye(6)  # the root: Ad = 1 whatever its basis
     for i in range(n):
         local[i] = np.linalg.inv(am.X[i]) @ (rotation if am.revolute[i] else translation)
-    # P¹ᵢ = Ad_{g_{λ(i)}} Ad_{g_i} = Σ_kl b_k(θ_λ(i)) b_l(θᵢ) E^λ(i)_k E^i_l
-    parent = np.where(model.joint_parent < 0, n, model.joint_parent)
-    pair = np.einsum("ikab,ilbc->iklac", local[parent], local[:n]).reshape(n, 16, 36)
+    # P¹ᵢ = Ad_{g_{λ(i)}} Ad_{g_i} = Σ_kl b_k(θ_λ(i)) b_l(θᵢ) E^λ(i)_k E^i_l (the root's
+    # P¹ = 1: its basis is (1, 0, 1, 0), so only the term 1·1 is kept)
+    parent = np.append(np.where(model.joint_parent < 0, n, model.joint_parent), n)
+    pair = np.einsum("ikab,ilbc->iklac", local[parent], local).reshape(m, 16, 36)
+    pair[n] = 0.0
+    pair[n, 4 * 2 + 2] = np.eye(6).ravel()
     # Doubling scan from P¹: after step k every Pᵢ is the product over its 2ᵏ⁺¹ nearest
     # ancestors (ancestor[i]: the 2ᵏ⁺¹-th ancestor, n past the root)
-    ancestor = np.append(parent, n)
-    ancestor = ancestor[ancestor]
+    ancestor = parent[parent]
     depth = np.zeros(n, np.int64)
     for i in range(n):
         p = model.joint_parent[i]
         depth[i] = 1 if p < 0 else depth[p] + 1
     jumps, reach = [], 2
     while reach < depth.max(initial=0):
-        jumps.append(ancestor[:n].copy())
+        jumps.append(ancestor.copy())
         ancestor = ancestor[ancestor]
         reach *= 2
-    # x = (q, q̇, q̈, V̇₀, 1) -> rows (θ, θ, 1, θ, θ̇, θ̈) with θ = q Sᵀ + offset, θ̇ = q̇ Sᵀ,
-    # θ̈ = q̈ Sᵀ; the root row (0, 0, 1, 0, 0, 0); Ṽ̇₀ = Π V̇₀
-    S_T = model.coordinate_matrix.T
-    joints = np.zeros((3 * nq + 7, n + 1, 6))
-    for column in (0, 1, 3):
-        joints[:nq, :n, column] = S_T
-        joints[-1, :n, column] = model.joint_offset
-    joints[nq : 2 * nq, :n, 4] = S_T
-    joints[2 * nq : 3 * nq, :n, 5] = S_T
-    joints[-1, :, 2] = 1.0
-    base = np.zeros((3 * nq + 7, 6))
+    # x = (q, q̇, q̈, V̇₀, 1) -> blocks (θ_λ, θ, θ_λ, θ, 1, 1, θ_λ, θ, θ̇, θ̈), then Ṽ̇₀ = Π V̇₀:
+    # θ = q Sᵀ + offset, θ̇ = q̇ Sᵀ, θ̈ = q̈ Sᵀ, θ_λ(i) = θ_λ(i) (0 for the root)
+    theta = np.zeros((nq + 1, m))  # θ = (q, 1) theta
+    theta[:nq, :n] = model.coordinate_matrix.T
+    theta[nq, :n] = model.joint_offset
+    theta_parent = theta[:, parent]
+    theta_parent[:, parent == n] = 0.0
+    rows = 3 * nq + 7
+    blocks = np.zeros((rows, 10, m))
+    q_rows = [*range(nq), rows - 1]
+    for block in (0, 2, 6):
+        blocks[q_rows, block] = theta_parent
+        blocks[q_rows, block + 1] = theta
+    blocks[-1, 4:6] = 1.0
+    blocks[nq : 2 * nq, 8, :n] = model.coordinate_matrix.T
+    blocks[2 * nq : 3 * nq, 9, :n] = model.coordinate_matrix.T
+    base = np.zeros((rows, 6))
     base[3 * nq + SWAP, np.arange(6)] = 1.0
-    state_map = np.hstack([joints.reshape(3 * nq + 7, 6 * (n + 1)), base])
+    state_map = np.hstack([blocks.reshape(rows, 10 * m), base])
     A = ancestry(model).astype(float)
     # S̃ᵢ = Π Pᵢ ξᵢ: entries (SWAP[r], 5) (ξ = (0, e_z)) or (SWAP[r], 2) (ξ = (e_z, 0)) of Pᵢ
     column = np.where(am.revolute, 5, 2)
     twist_entries = (36 * np.arange(n)[:, None] + 6 * SWAP + column[:, None]).ravel()
     e = np.eye(6)
     ad_table = np.stack([ad(e[a])[SWAP][:, b] for a in SWAP for b in SWAP])
-    force = np.zeros((n, 6, 42))
+    force = np.zeros((n, 6, 48))
     for i in range(n):
         M = am.M[i]
         Q = np.stack([-ad(e[a]).T @ M @ e[b] for a in SWAP for b in SWAP], axis=1)
-        force[i] = np.hstack([M[SWAP][:, SWAP], Q[SWAP]])
+        force[i, :, 6:] = np.hstack([M[SWAP][:, SWAP], Q[SWAP]])
     result = SmallModel(
         nq=nq,
+        n=n,
         state_map=state_map,
         pair=pair,
-        parent=parent,
         jumps=tuple(jumps),
         twist_entries=twist_entries,
         ancestry=A,
@@ -172,14 +181,12 @@ def inverse_dynamics_one(
     x = np.concatenate((q, qd, qdd, base_acceleration, _ONE))  # type: ignore[arg-type]
     if np.count_nonzero(np.isfinite(x)) < len(x):
         return None
-    # the rows (θ, θ, 1, θ, θ̇, θ̈) of every joint, and Ṽ̇₀
+    # the blocks (θ_λ, θ, θ_λ, θ, 1, 1, θ_λ, θ, θ̇, θ̈) and Ṽ̇₀; cosines and sines in place
     y = x @ sm.state_map
-    n = len(sm.parent)
-    joint = y[: 6 * (n + 1)].reshape(n + 1, 6)
-    # b = (cos θ, sin θ, 1, θ)
-    np.cos(joint[:, 0], out=joint[:, 0])
-    np.sin(joint[:, 1], out=joint[:, 1])
-    return _forces(sm, joint, y[-6:]).reshape(6 * n) @ sm.coordinate_rows
+    m = sm.n + 1
+    np.cos(y[: 2 * m], out=y[: 2 * m])
+    np.sin(y[2 * m : 4 * m], out=y[2 * m : 4 * m])
+    return _forces(sm, y).reshape(6 * sm.n) @ sm.coordinate_rows
 
 
 def joint_forces_small(
@@ -187,48 +194,48 @@ def joint_forces_small(
 ) -> Array:
     """τ (n,) of every moving joint for one state theta, theta_d, theta_dd (n,) and V̇₀ (6,)."""
     sm = small_model(model)
-    n = len(sm.parent)
-    joint = np.zeros((n + 1, 6))
-    joint[:, 2] = 1.0
-    joint[:n, 0], joint[:n, 1], joint[:n, 3] = np.cos(theta), np.sin(theta), theta
-    joint[:n, 4], joint[:n, 5] = theta_d, theta_dd
-    return _forces(sm, joint, np.asarray(base_acceleration, float)[SWAP]).sum(axis=1)
+    n = sm.n
+    # θ_λ(i) from θ (0 for the root), then the blocks of inverse_dynamics_one
+    theta_parent = np.append(theta, 0.0)[model.joint_parent]
+    theta_parent[model.joint_parent < 0] = 0.0
+    blocks = np.zeros((10, n + 1))
+    blocks[[0, 2, 6], :n] = theta_parent
+    blocks[[1, 3, 7], :n] = theta
+    blocks[4:6] = 1.0
+    blocks[8, :n], blocks[9, :n] = theta_d, theta_dd
+    blocks[:2], blocks[2:4] = np.cos(blocks[:2]), np.sin(blocks[2:4])
+    y = np.concatenate([blocks.ravel(), np.asarray(base_acceleration, float)[SWAP]])
+    return _forces(sm, y).sum(axis=1)
 
 
-def _forces(sm: SmallModel, joint: Array, base_acceleration: Array) -> Array:
-    """S̃ᵢ ∘ F̃^s_tot,i (n, 6) (τᵢ is row i's sum) from the rows (cos θ, sin θ, 1, θ, θ̇, θ̈) (n + 1, 6) (the root
-    last) and Ṽ̇₀ = Π V̇₀ (6,)."""
-    n = len(sm.parent)
-    # b_k(θ_λ(i)) b_l(θᵢ) (n, 16), and P¹ᵢ = Ad_{g_{λ(λ(i)),i}} from them, into the first of
-    # two scan buffers (the root's identity at index n)
-    basis = joint[:, :4]
-    pairs = basis.take(sm.parent, axis=0)[:, :, None] * basis[:n, None, :]
-    P2 = np.empty((2, n + 1, 6, 6))
-    P2[:, n] = _IDENTITY
-    np.matmul(pairs.reshape(n, 1, 16), sm.pair, out=P2[0, :n].reshape(n, 1, 36))
+def _forces(sm: SmallModel, y: Array) -> Array:
+    """S̃ᵢ ∘ F̃^s_tot,i (n, 6) (τᵢ is row i's sum) from the blocks
+    (cos θ_λ, cos θ, sin θ_λ, sin θ, 1, 1, θ_λ, θ, θ̇, θ̈) (10 (n + 1),) and Ṽ̇₀ = Π V̇₀ (6,)."""
+    n, m = sm.n, sm.n + 1
+    # b_k(θ_λ(i)) b_l(θᵢ) (4, 4, m) and P¹ᵢ = Ad_{g_{λ(λ(i)),i}} from them (pairs as (m, 1, 16))
+    b = y[: 8 * m].reshape(4, 2, m)
+    pairs = b[:, 0, None, :] * b[None, :, 1, :]
+    P = (pairs.reshape(16, m).T[:, None, :] @ sm.pair).reshape(m, 6, 6)
     # Pᵢ = Ad_{g_{0i}} = P_λ(i) Ad_{g_{λ(i),i}}, by doubling over the ancestry
-    old, new = P2
     for ancestor in sm.jumps:
-        np.matmul(old.take(ancestor, axis=0), old[:n], out=new[:n])
-        old, new = new, old
-    P = old[:n]
-    # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ; (S̃ θ̇, S̃ θ̈)
+        P = P.take(ancestor, axis=0) @ P
+    P = P[:n]
+    # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ; (S̃ θ̇, S̃ θ̈) (2, n, 6)
     S = P.reshape(n * 36).take(sm.twist_entries).reshape(n, 6)
-    S_rates = S[:, None, :] * joint[:n, 4:6, None]
+    S_rates = y[8 * m : 10 * m].reshape(2, m)[:, :n, None] * S
     # Ṽ^s = Aᵀ (S̃ θ̇); Ṽ̇^s = Aᵀ (S̃ θ̈ + ad_{V^s} S̃ θ̇) + Ṽ̇₀ (rows 0 and 1 of X)
     X = np.empty((n, 2, 6))
     V, Vd = X[:, 0], X[:, 1]
-    np.matmul(sm.descent, S_rates[:, 0], out=V)
-    Vd_terms = (V[:, :, None] * S_rates[:, 0, None, :]).reshape(n, 36) @ sm.ad_table
-    Vd_terms += S_rates[:, 1]
+    np.matmul(sm.descent, S_rates[0], out=V)
+    Vd_terms = (V[:, :, None] * S_rates[0, :, None, :]).reshape(n, 36) @ sm.ad_table
+    Vd_terms += S_rates[1]
     np.matmul(sm.descent, Vd_terms, out=Vd)
-    Vd += base_acceleration
-    # body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇), then z = [Ṽ̇; vec(Ṽ Ṽᵀ)] (from another array than z:
-    # numpy copies operands that share memory with the output)
-    Xb = X @ P
-    z = np.empty((n, 42, 1))
-    z[:, :6, 0] = Xb[:, 1]
-    np.multiply(Xb[:, 0, :, None], Xb[:, 0, None, :], out=z[:, 6:, 0].reshape(n, 6, 6))
+    Vd += y[10 * m :]
+    # z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)] with the body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇)
+    z = np.empty((n, 48, 1))
+    body = z[:, :12, 0].reshape(n, 2, 6)
+    np.matmul(X, P, out=body)
+    np.multiply(body[:, 0, :, None], body[:, 0, None, :], out=z[:, 12:, 0].reshape(n, 6, 6))
     # F̃ = force z; F̃^s = P F̃, carried to every ancestor: F̃^s_tot = A F̃^s
     F_tot = sm.ancestry @ (P @ (sm.force @ z)).reshape(n, 6)
     # τᵢ = S̃ᵢᵀ F̃^s_tot,i, as the terms of the sums
