@@ -44,18 +44,20 @@ class SmallModel:
     """Constants, in the aligned joint frames of :func:`urdfdyn.fast.aligned` (every joint
     axis is z, so Sᵢ is a column of Pᵢ); index n stands for the root (Ad = 1), m = n + 1.
 
-    ``state_map`` (3 nq + 7, 10 m + 6): x = (q, q̇, q̈, V̇₀, 1) -> blocks of m entries
-    (θ_λ, θ, θ_λ, θ, 1, 1, θ_λ, θ, θ̇, θ̈) (θ_λ(i) the parent's angle, 0 for the root), the
-    first two to be cosines and the next two sines, so that the blocks are the basis
-    b = (cos θ, sin θ, 1, θ) of the parent and of the joint interleaved; then Ṽ̇₀ = Π V̇₀.
-    ``pair`` (m, 16, 36): P¹ᵢ = Ad_{g_{λ(λ(i)),i}} = Σ_kl b_k(θ_λ(i)) b_l(θᵢ) pair[i, 4k + l]
-    where Ad_{g_{λ(i),i}(θ)} = Σ_k b_k E_k (the root's E = (0, 0, 1, 0)). ``jumps`` (m,) the
-    ancestor index arrays of the rest of the doubling scan; ``twist_entries`` (6n,) the
-    entries of the flattened P that are S̃ = Π Pᵢ ξᵢ; ``ancestry`` A and ``descent`` Aᵀ
-    (n, n) as floats; ``ad_table`` (36, 6) with Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table;
-    ``force`` (n, 6, 48) with F̃ = Π (M V̇ − adᵀ_V M V) = force [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)];
-    ``coordinate_rows`` (6n, nq) the rows of Sᵀ repeated 6 times:
-    τ_q = vec(S̃ ∘ F̃^s_tot) coordinate_rows."""
+    ``state_map`` (3 nq + 7, 20 m): x = (q, q̇, q̈, V̇₀, 1) -> blocks of m entries
+    (θ_λ, θ, θ_λ, θ, 1, 1, θ_λ, θ) (θ_λ(i) the parent's angle, 0 for the root), the first two
+    to be cosines and the next two sines, so that they are the basis b = (cos θ, sin θ, 1, θ)
+    of the parent and of the joint interleaved; then the rates R (m, 2, 6): θ̇ᵢ and θ̈ᵢ six
+    times each, and (0, Ṽ̇₀ = Π V̇₀) for the root. ``pair`` (m, 16, 36):
+    P¹ᵢ = Ad_{g_{λ(λ(i)),i}} = Σ_kl b_k(θ_λ(i)) b_l(θᵢ) pair[i, 4k + l] where
+    Ad_{g_{λ(i),i}(θ)} = Σ_k b_k E_k (the root's E = (0, 0, 1, 0)). ``jumps`` (m,) the
+    ancestor index arrays of the rest of the doubling scan; ``twist_entries`` (6m,) the
+    entries of the flattened P that are S̃ᵢ = Π Pᵢ ξᵢ (for the root the diagonal of 1: S̃ = 1,
+    so that S̃ ∘ R is (0, Ṽ̇₀) there); ``descent`` [Aᵀ | 1] (n, m) and ``descent_joints`` Aᵀ
+    (n, n) (A the ancestry as floats); ``ad_table`` (36, 6) with
+    Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table; ``force`` (n, 6, 48) with
+    F̃ = Π (M V̇ − adᵀ_V M V) = force [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)]; ``coordinate_ancestry`` (n², nq)
+    K[(i, j), k] = A_ij S_ik: τ_q = vec(Y) K for Y_ij = S̃ᵢᵀ F̃^s_j."""
 
     nq: int
     n: int
@@ -65,9 +67,10 @@ class SmallModel:
     twist_entries: NDArray[np.int64]
     ancestry: Array
     descent: Array
+    descent_joints: Array
     ad_table: Array
     force: Array
-    coordinate_rows: Array
+    coordinate_ancestry: Array
 
 
 _SMALL: WeakKeyDictionary[Model, SmallModel] = WeakKeyDictionary()
@@ -114,29 +117,30 @@ def small_model(model: Model) -> SmallModel:
         jumps.append(ancestor.copy())
         ancestor = ancestor[ancestor]
         reach *= 2
-    # x = (q, q̇, q̈, V̇₀, 1) -> blocks (θ_λ, θ, θ_λ, θ, 1, 1, θ_λ, θ, θ̇, θ̈), then Ṽ̇₀ = Π V̇₀:
-    # θ = q Sᵀ + offset, θ̇ = q̇ Sᵀ, θ̈ = q̈ Sᵀ, θ_λ(i) = θ_λ(i) (0 for the root)
+    # x = (q, q̇, q̈, V̇₀, 1) -> blocks (θ_λ, θ, θ_λ, θ, 1, 1, θ_λ, θ), then the rates R:
+    # θ = q Sᵀ + offset, θ̇ = q̇ Sᵀ, θ̈ = q̈ Sᵀ (θ_λ = 0 for the root), R[n] = (0, Ṽ̇₀)
     theta = np.zeros((nq + 1, m))  # θ = (q, 1) theta
     theta[:nq, :n] = model.coordinate_matrix.T
     theta[nq, :n] = model.joint_offset
     theta_parent = theta[:, parent]
     theta_parent[:, parent == n] = 0.0
     rows = 3 * nq + 7
-    blocks = np.zeros((rows, 10, m))
+    blocks = np.zeros((rows, 8, m))
     q_rows = [*range(nq), rows - 1]
     for block in (0, 2, 6):
         blocks[q_rows, block] = theta_parent
         blocks[q_rows, block + 1] = theta
     blocks[-1, 4:6] = 1.0
-    blocks[nq : 2 * nq, 8, :n] = model.coordinate_matrix.T
-    blocks[2 * nq : 3 * nq, 9, :n] = model.coordinate_matrix.T
-    base = np.zeros((rows, 6))
-    base[3 * nq + SWAP, np.arange(6)] = 1.0
-    state_map = np.hstack([blocks.reshape(rows, 10 * m), base])
+    rates = np.zeros((rows, m, 2, 6))
+    rates[nq : 2 * nq, :n, 0] = model.coordinate_matrix.T[:, :, None]
+    rates[2 * nq : 3 * nq, :n, 1] = model.coordinate_matrix.T[:, :, None]
+    rates[3 * nq + SWAP, n, 1, np.arange(6)] = 1.0
+    state_map = np.hstack([blocks.reshape(rows, 8 * m), rates.reshape(rows, 12 * m)])
     A = ancestry(model).astype(float)
     # S̃ᵢ = Π Pᵢ ξᵢ: entries (SWAP[r], 5) (ξ = (0, e_z)) or (SWAP[r], 2) (ξ = (e_z, 0)) of Pᵢ
     column = np.where(am.revolute, 5, 2)
     twist_entries = (36 * np.arange(n)[:, None] + 6 * SWAP + column[:, None]).ravel()
+    twist_entries = np.append(twist_entries, 36 * n + 7 * np.arange(6))
     e = np.eye(6)
     ad_table = np.stack([ad(e[a])[SWAP][:, b] for a in SWAP for b in SWAP])
     force = np.zeros((n, 6, 48))
@@ -152,10 +156,13 @@ def small_model(model: Model) -> SmallModel:
         jumps=tuple(jumps),
         twist_entries=twist_entries,
         ancestry=A,
-        descent=A.T.copy(),
+        descent=np.hstack([A.T, np.ones((n, 1))]),
+        descent_joints=A.T.copy(),
         ad_table=ad_table,
         force=force,
-        coordinate_rows=np.repeat(model.coordinate_matrix, 6, axis=0),
+        coordinate_ancestry=(A[:, :, None] * model.coordinate_matrix[:, None, :]).reshape(
+            n * n, nq
+        ),
     )
     _SMALL[model] = result
     return result
@@ -181,12 +188,13 @@ def inverse_dynamics_one(
     x = np.concatenate((q, qd, qdd, base_acceleration, _ONE))  # type: ignore[arg-type]
     if np.count_nonzero(np.isfinite(x)) < len(x):
         return None
-    # the blocks (θ_λ, θ, θ_λ, θ, 1, 1, θ_λ, θ, θ̇, θ̈) and Ṽ̇₀; cosines and sines in place
+    # the blocks (θ_λ, θ, θ_λ, θ, 1, 1, θ_λ, θ) and the rates; cosines and sines in place
     y = x @ sm.state_map
     m = sm.n + 1
     np.cos(y[: 2 * m], out=y[: 2 * m])
     np.sin(y[2 * m : 4 * m], out=y[2 * m : 4 * m])
-    return _forces(sm, y).reshape(6 * sm.n) @ sm.coordinate_rows
+    # τ_q = Σ_ij A_ij S_ik Y_ij
+    return _forces(sm, y).reshape(sm.n * sm.n) @ sm.coordinate_ancestry
 
 
 def joint_forces_small(
@@ -195,22 +203,25 @@ def joint_forces_small(
     """τ (n,) of every moving joint for one state theta, theta_d, theta_dd (n,) and V̇₀ (6,)."""
     sm = small_model(model)
     n = sm.n
-    # θ_λ(i) from θ (0 for the root), then the blocks of inverse_dynamics_one
+    # θ_λ(i) from θ (0 for the root), then the blocks and rates of inverse_dynamics_one
     theta_parent = np.append(theta, 0.0)[model.joint_parent]
     theta_parent[model.joint_parent < 0] = 0.0
-    blocks = np.zeros((10, n + 1))
+    blocks = np.zeros((8, n + 1))
     blocks[[0, 2, 6], :n] = theta_parent
     blocks[[1, 3, 7], :n] = theta
     blocks[4:6] = 1.0
-    blocks[8, :n], blocks[9, :n] = theta_d, theta_dd
     blocks[:2], blocks[2:4] = np.cos(blocks[:2]), np.sin(blocks[2:4])
-    y = np.concatenate([blocks.ravel(), np.asarray(base_acceleration, float)[SWAP]])
-    return _forces(sm, y).sum(axis=1)
+    rates = np.zeros((n + 1, 2, 6))
+    rates[:n, 0], rates[:n, 1] = theta_d[:, None], theta_dd[:, None]
+    rates[n, 1] = np.asarray(base_acceleration, float)[SWAP]
+    Y = _forces(sm, np.concatenate([blocks.ravel(), rates.ravel()]))
+    return (sm.ancestry * Y).sum(axis=1)
 
 
 def _forces(sm: SmallModel, y: Array) -> Array:
-    """S̃ᵢ ∘ F̃^s_tot,i (n, 6) (τᵢ is row i's sum) from the blocks
-    (cos θ_λ, cos θ, sin θ_λ, sin θ, 1, 1, θ_λ, θ, θ̇, θ̈) (10 (n + 1),) and Ṽ̇₀ = Π V̇₀ (6,)."""
+    """Y (n, n), Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij), from the blocks
+    (cos θ_λ, cos θ, sin θ_λ, sin θ, 1, 1, θ_λ, θ) and the rates R of
+    :class:`SmallModel` (20 (n + 1),)."""
     n, m = sm.n, sm.n + 1
     # b_k(θ_λ(i)) b_l(θᵢ) (4, 4, m) and P¹ᵢ = Ad_{g_{λ(λ(i)),i}} from them (pairs as (m, 1, 16))
     b = y[: 8 * m].reshape(4, 2, m)
@@ -219,24 +230,21 @@ def _forces(sm: SmallModel, y: Array) -> Array:
     # Pᵢ = Ad_{g_{0i}} = P_λ(i) Ad_{g_{λ(i),i}}, by doubling over the ancestry
     for ancestor in sm.jumps:
         P = P.take(ancestor, axis=0) @ P
-    P = P[:n]
-    # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ; (S̃ θ̇, S̃ θ̈) (2, n, 6)
-    S = P.reshape(n * 36).take(sm.twist_entries).reshape(n, 6)
-    S_rates = y[8 * m : 10 * m].reshape(2, m)[:, :n, None] * S
-    # Ṽ^s = Aᵀ (S̃ θ̇); Ṽ̇^s = Aᵀ (S̃ θ̈ + ad_{V^s} S̃ θ̇) + Ṽ̇₀ (rows 0 and 1 of X)
-    X = np.empty((n, 2, 6))
-    V, Vd = X[:, 0], X[:, 1]
-    np.matmul(sm.descent, S_rates[0], out=V)
-    Vd_terms = (V[:, :, None] * S_rates[0, :, None, :]).reshape(n, 36) @ sm.ad_table
-    Vd_terms += S_rates[1]
-    np.matmul(sm.descent, Vd_terms, out=Vd)
-    Vd += y[10 * m :]
+    # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ (1 for the root); (S̃ θ̇, S̃ θ̈) (m, 12), (0, Ṽ̇₀) for the root
+    S = P.reshape(m * 36).take(sm.twist_entries).reshape(m, 1, 6)
+    S_rates = (S * y[8 * m :].reshape(m, 2, 6)).reshape(m, 12)
+    # Ṽ^s = Aᵀ (S̃ θ̇) and Aᵀ S̃ θ̈ + Ṽ̇₀ (rows 0 and 1 of X); Ṽ̇^s = that + Aᵀ ad_{V^s} S̃ θ̇
+    X = (sm.descent @ S_rates).reshape(n, 2, 6)
+    V = X[:, 0]
+    bias = (V[:, :, None] * S_rates[:n, None, :6]).reshape(n, 36) @ sm.ad_table
+    X[:, 1] += sm.descent_joints @ bias
     # z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)] with the body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇)
+    P = P[:n]
     z = np.empty((n, 48, 1))
     body = z[:, :12, 0].reshape(n, 2, 6)
     np.matmul(X, P, out=body)
     np.multiply(body[:, 0, :, None], body[:, 0, None, :], out=z[:, 12:, 0].reshape(n, 6, 6))
-    # F̃ = force z; F̃^s = P F̃, carried to every ancestor: F̃^s_tot = A F̃^s
-    F_tot = sm.ancestry @ (P @ (sm.force @ z)).reshape(n, 6)
-    # τᵢ = S̃ᵢᵀ F̃^s_tot,i, as the terms of the sums
-    return S * F_tot
+    # F̃ = force z; F̃^s = P F̃; Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij: F̃^s carried to every
+    # ancestor)
+    F = (P @ (sm.force @ z)).reshape(n, 6)
+    return S[:n, 0] @ F.T
