@@ -21,8 +21,8 @@ and wrenches written in swapped rows (ω, v) and (m, f), Ṽ = Pᵀ Ṽ^s and F�
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
-from weakref import WeakKeyDictionary
 
 import numpy as np
 from numpy.typing import NDArray
@@ -44,11 +44,11 @@ class SmallModel:
     """Constants, in the aligned joint frames of :func:`urdfdyn.fast.aligned` (every joint
     axis is z, so Sᵢ is a column of Pᵢ); index n stands for the root (Ad = 1), m = n + 1.
 
-    ``state_map`` (3 nq + 7, 20 m): x = (q, q̇, q̈, V̇₀, 1) -> blocks of m entries
-    (θ_λ, θ, θ_λ, θ, 1, 1, θ_λ, θ) (θ_λ(i) the parent's angle, 0 for the root), the first two
-    to be cosines and the next two sines, so that they are the basis b = (cos θ, sin θ, 1, θ)
-    of the parent and of the joint interleaved; then the rates R (m, 2, 6): θ̇ᵢ and θ̈ᵢ six
-    times each, and (0, Ṽ̇₀ = Π V̇₀) for the root. ``pair`` (m, 16, 36):
+    ``state_map`` (3 nq + 7, 10 m) complex: x = (q, q̇, q̈, V̇₀, 1) -> y, per joint
+    (iθ_λ, 1 + iθ_λ, iθ, 1 + iθ) (θ_λ(i) the parent's angle, 0 for the root); after
+    e^{iθ} = cos θ + i sin θ, y's floats are the bases b = (cos θ, sin θ, 1, θ) of the parent and
+    of the joint. Then the rates R (m, 2, 6) as floats: θ̇ᵢ and θ̈ᵢ six times each, and
+    (0, Ṽ̇₀ = Π V̇₀) for the root. ``pair`` (m, 16, 36):
     P¹ᵢ = Ad_{g_{λ(λ(i)),i}} = Σ_kl b_k(θ_λ(i)) b_l(θᵢ) pair[i, 4k + l] where
     Ad_{g_{λ(i),i}(θ)} = Σ_k b_k E_k (the root's E = (0, 0, 1, 0)). ``jumps`` (m,) the
     ancestor index arrays of the rest of the doubling scan; ``twist_entries`` (6m,) the
@@ -73,15 +73,16 @@ class SmallModel:
     coordinate_ancestry: Array
 
 
-_SMALL: WeakKeyDictionary[Model, SmallModel] = WeakKeyDictionary()
+_SMALL: dict[int, tuple[weakref.ref[Model], SmallModel]] = {}
+"""id(model) -> (a weak reference to it, its constants); the entry goes with the model. (A
+dict by id, not a WeakKeyDictionary: its look-up makes a weak reference each time.)"""
 
 
 def small_model(model: Model) -> SmallModel:
     """The constants of ``model`` for this path (computed once per model, then cached)."""
-    try:
-        return _SMALL[model]
-    except KeyError:
-        pass
+    entry = _SMALL.get(id(model))
+    if entry is not None and entry[0]() is model:
+        return entry[1]
     am = aligned(model)
     n, nq = model.n_joints, model.nq
     m = n + 1
@@ -117,25 +118,27 @@ def small_model(model: Model) -> SmallModel:
         jumps.append(ancestor.copy())
         ancestor = ancestor[ancestor]
         reach *= 2
-    # x = (q, q̇, q̈, V̇₀, 1) -> blocks (θ_λ, θ, θ_λ, θ, 1, 1, θ_λ, θ), then the rates R:
-    # θ = q Sᵀ + offset, θ̇ = q̇ Sᵀ, θ̈ = q̈ Sᵀ (θ_λ = 0 for the root), R[n] = (0, Ṽ̇₀)
+    # x = (q, q̇, q̈, V̇₀, 1) -> the floats (0, θ_λ, 1, θ_λ, 0, θ, 1, θ) of every joint, then
+    # the rates R: θ = q Sᵀ + offset, θ̇ = q̇ Sᵀ, θ̈ = q̈ Sᵀ (θ_λ = 0 for the root),
+    # R[n] = (0, Ṽ̇₀); as a complex matrix (floats 2k and 2k + 1 the parts of entry k)
     theta = np.zeros((nq + 1, m))  # θ = (q, 1) theta
     theta[:nq, :n] = model.coordinate_matrix.T
     theta[nq, :n] = model.joint_offset
     theta_parent = theta[:, parent]
     theta_parent[:, parent == n] = 0.0
     rows = 3 * nq + 7
-    blocks = np.zeros((rows, 8, m))
+    blocks = np.zeros((rows, m, 8))
     q_rows = [*range(nq), rows - 1]
-    for block in (0, 2, 6):
-        blocks[q_rows, block] = theta_parent
-        blocks[q_rows, block + 1] = theta
-    blocks[-1, 4:6] = 1.0
+    for column in (1, 3):
+        blocks[q_rows, :, column] = theta_parent
+        blocks[q_rows, :, column + 4] = theta
+    blocks[-1, :, 2] = blocks[-1, :, 6] = 1.0
     rates = np.zeros((rows, m, 2, 6))
     rates[nq : 2 * nq, :n, 0] = model.coordinate_matrix.T[:, :, None]
     rates[2 * nq : 3 * nq, :n, 1] = model.coordinate_matrix.T[:, :, None]
     rates[3 * nq + SWAP, n, 1, np.arange(6)] = 1.0
-    state_map = np.hstack([blocks.reshape(rows, 8 * m), rates.reshape(rows, 12 * m)])
+    floats = np.hstack([blocks.reshape(rows, 8 * m), rates.reshape(rows, 12 * m)])
+    state_map = floats[:, 0::2] + 1j * floats[:, 1::2]
     A = ancestry(model).astype(float)
     # S̃ᵢ = Π Pᵢ ξᵢ: entries (SWAP[r], 5) (ξ = (0, e_z)) or (SWAP[r], 2) (ξ = (e_z, 0)) of Pᵢ
     column = np.where(am.revolute, 5, 2)
@@ -164,11 +167,12 @@ def small_model(model: Model) -> SmallModel:
             n * n, nq
         ),
     )
-    _SMALL[model] = result
+    key = id(model)
+    _SMALL[key] = (weakref.ref(model, lambda _, key=key: _SMALL.pop(key, None)), result)
     return result
 
 
-_ONE = np.ones(1)
+_ONE = np.ones(1, complex)
 
 
 def inverse_dynamics_one(
@@ -188,13 +192,12 @@ def inverse_dynamics_one(
     x = np.concatenate((q, qd, qdd, base_acceleration, _ONE))  # type: ignore[arg-type]
     if np.count_nonzero(np.isfinite(x)) < len(x):
         return None
-    # the blocks (θ_λ, θ, θ_λ, θ, 1, 1, θ_λ, θ) and the rates; cosines and sines in place
+    # per joint (iθ_λ, 1 + iθ_λ, iθ, 1 + iθ), then the rates; e^{iθ} = cos θ + i sin θ in place
     y = x @ sm.state_map
-    m = sm.n + 1
-    np.cos(y[: 2 * m], out=y[: 2 * m])
-    np.sin(y[2 * m : 4 * m], out=y[2 * m : 4 * m])
+    turns = y[0 : 4 * (sm.n + 1) : 2]
+    np.exp(turns, out=turns)
     # τ_q = Σ_ij A_ij S_ik Y_ij
-    return _forces(sm, y).reshape(sm.n * sm.n) @ sm.coordinate_ancestry
+    return _forces(sm, y.view(np.float64)).reshape(sm.n * sm.n) @ sm.coordinate_ancestry
 
 
 def joint_forces_small(
@@ -206,27 +209,26 @@ def joint_forces_small(
     # θ_λ(i) from θ (0 for the root), then the blocks and rates of inverse_dynamics_one
     theta_parent = np.append(theta, 0.0)[model.joint_parent]
     theta_parent[model.joint_parent < 0] = 0.0
-    blocks = np.zeros((8, n + 1))
-    blocks[[0, 2, 6], :n] = theta_parent
-    blocks[[1, 3, 7], :n] = theta
-    blocks[4:6] = 1.0
-    blocks[:2], blocks[2:4] = np.cos(blocks[:2]), np.sin(blocks[2:4])
+    bases = np.zeros((n + 1, 2, 4))
+    bases[:, :, 0], bases[:, :, 2] = 1.0, 1.0
+    for who, angle in enumerate((theta_parent, theta)):
+        bases[:n, who] = np.stack([np.cos(angle), np.sin(angle), np.ones(n), angle], axis=-1)
     rates = np.zeros((n + 1, 2, 6))
     rates[:n, 0], rates[:n, 1] = theta_d[:, None], theta_dd[:, None]
     rates[n, 1] = np.asarray(base_acceleration, float)[SWAP]
-    Y = _forces(sm, np.concatenate([blocks.ravel(), rates.ravel()]))
+    Y = _forces(sm, np.concatenate([bases.ravel(), rates.ravel()]))
     return (sm.ancestry * Y).sum(axis=1)
 
 
 def _forces(sm: SmallModel, y: Array) -> Array:
-    """Y (n, n), Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij), from the blocks
-    (cos θ_λ, cos θ, sin θ_λ, sin θ, 1, 1, θ_λ, θ) and the rates R of
-    :class:`SmallModel` (20 (n + 1),)."""
+    """Y (n, n), Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij), from the bases
+    b = (cos θ, sin θ, 1, θ) of the parent and of the joint (m, 2, 4) and the rates R
+    (m, 2, 6) of :class:`SmallModel`, flattened and joined (20 m,)."""
     n, m = sm.n, sm.n + 1
-    # b_k(θ_λ(i)) b_l(θᵢ) (4, 4, m) and P¹ᵢ = Ad_{g_{λ(λ(i)),i}} from them (pairs as (m, 1, 16))
-    b = y[: 8 * m].reshape(4, 2, m)
-    pairs = b[:, 0, None, :] * b[None, :, 1, :]
-    P = (pairs.reshape(16, m).T[:, None, :] @ sm.pair).reshape(m, 6, 6)
+    # b_k(θ_λ(i)) b_l(θᵢ) (m, 1, 16) and P¹ᵢ = Ad_{g_{λ(λ(i)),i}} from them
+    b = y[: 8 * m].reshape(m, 2, 4)
+    pairs = b[:, 0, :, None] * b[:, 1, None, :]
+    P = (pairs.reshape(m, 1, 16) @ sm.pair).reshape(m, 6, 6)
     # Pᵢ = Ad_{g_{0i}} = P_λ(i) Ad_{g_{λ(i),i}}, by doubling over the ancestry
     for ancestor in sm.jumps:
         P = P.take(ancestor, axis=0) @ P
@@ -240,9 +242,9 @@ def _forces(sm: SmallModel, y: Array) -> Array:
     X[:, 1] += sm.descent_joints @ bias
     # z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)] with the body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇)
     P = P[:n]
+    body = X @ P
     z = np.empty((n, 48, 1))
-    body = z[:, :12, 0].reshape(n, 2, 6)
-    np.matmul(X, P, out=body)
+    z[:, :12, 0] = body.reshape(n, 12)
     np.multiply(body[:, 0, :, None], body[:, 0, None, :], out=z[:, 12:, 0].reshape(n, 6, 6))
     # F̃ = force z; F̃^s = P F̃; Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij: F̃^s carried to every
     # ancestor)
