@@ -193,11 +193,11 @@ def inverse_dynamics_one(
     if np.count_nonzero(np.isfinite(x)) < len(x):
         return None
     # per joint (iθ_λ, 1 + iθ_λ, iθ, 1 + iθ), then the rates; e^{iθ} = cos θ + i sin θ in place
-    y = x @ sm.state_map
+    y = x.dot(sm.state_map)
     turns = y[0 : 4 * (sm.n + 1) : 2]
     np.exp(turns, out=turns)
     # τ_q = Σ_ij A_ij S_ik Y_ij
-    return _forces(sm, y.view(np.float64)).reshape(sm.n * sm.n) @ sm.coordinate_ancestry
+    return _forces(sm, y.view(np.float64)).reshape(sm.n * sm.n).dot(sm.coordinate_ancestry)
 
 
 def joint_forces_small(
@@ -236,10 +236,11 @@ def _forces(sm: SmallModel, y: Array) -> Array:
     S = P.reshape(m * 36).take(sm.twist_entries).reshape(m, 1, 6)
     S_rates = (S * y[8 * m :].reshape(m, 2, 6)).reshape(m, 12)
     # Ṽ^s = Aᵀ (S̃ θ̇) and Aᵀ S̃ θ̈ + Ṽ̇₀ (rows 0 and 1 of X); Ṽ̇^s = that + Aᵀ ad_{V^s} S̃ θ̇
-    X = (sm.descent @ S_rates).reshape(n, 2, 6)
+    X = sm.descent.dot(S_rates).reshape(n, 2, 6)
     V = X[:, 0]
-    bias = (V[:, :, None] * S_rates[:n, None, :6]).reshape(n, 36) @ sm.ad_table
-    X[:, 1] += sm.descent_joints @ bias
+    bias = (V[:, :, None] * S_rates[:n, None, :6]).reshape(n, 36).dot(sm.ad_table)
+    Vd = X[:, 1]
+    Vd += sm.descent_joints.dot(bias)
     # z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)] with the body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇)
     P = P[:n]
     body = X @ P
@@ -249,4 +250,4 @@ def _forces(sm: SmallModel, y: Array) -> Array:
     # F̃ = force z; F̃^s = P F̃; Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij: F̃^s carried to every
     # ancestor)
     F = (P @ (sm.force @ z)).reshape(n, 6)
-    return S[:n, 0] @ F.T
+    return S[:n, 0].dot(F.T)
