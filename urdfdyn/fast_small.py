@@ -65,6 +65,7 @@ class SmallModel:
     pair: Array
     jumps: tuple[NDArray[np.int64], ...]
     twist_entries: NDArray[np.int64]
+    pair_entries: NDArray[np.int64]
     ancestry: Array
     descent: Array
     descent_joints: Array
@@ -143,7 +144,7 @@ def small_model(model: Model) -> SmallModel:
     # S̃ᵢ = Π Pᵢ ξᵢ: entries (SWAP[r], 5) (ξ = (0, e_z)) or (SWAP[r], 2) (ξ = (e_z, 0)) of Pᵢ
     column = np.where(am.revolute, 5, 2)
     twist_entries = (36 * np.arange(n)[:, None] + 6 * SWAP + column[:, None]).ravel()
-    twist_entries = np.append(twist_entries, 36 * n + 7 * np.arange(6))
+    twist_entries = np.append(twist_entries, 36 * n + 7 * np.arange(6)).reshape(m, 6)
     e = np.eye(6)
     ad_table = np.stack([ad(e[a])[SWAP][:, b] for a in SWAP for b in SWAP])
     force = np.zeros((n, 6, 48))
@@ -157,7 +158,13 @@ def small_model(model: Model) -> SmallModel:
         state_map=state_map,
         pair=pair,
         jumps=tuple(jumps),
-        twist_entries=twist_entries,
+        twist_entries=np.hstack([twist_entries, twist_entries]),
+        pair_entries=np.stack(
+            [
+                (8 * np.arange(m)[:, None, None] + np.arange(4)[:, None] + 0 * np.arange(4)),
+                (8 * np.arange(m)[:, None, None] + 4 + 0 * np.arange(4)[:, None] + np.arange(4)),
+            ]
+        ).reshape(2, 16 * m),
         ancestry=A,
         descent=np.hstack([A.T, np.ones((n, 1))]),
         descent_joints=A.T.copy(),
@@ -226,15 +233,14 @@ def _forces(sm: SmallModel, y: Array) -> Array:
     (m, 2, 6) of :class:`SmallModel`, flattened and joined (20 m,)."""
     n, m = sm.n, sm.n + 1
     # b_k(θ_λ(i)) b_l(θᵢ) (m, 1, 16) and P¹ᵢ = Ad_{g_{λ(λ(i)),i}} from them
-    b = y[: 8 * m].reshape(m, 2, 4)
-    pairs = b[:, 0, :, None] * b[:, 1, None, :]
-    P = (pairs.reshape(m, 1, 16) @ sm.pair).reshape(m, 6, 6)
+    parent_basis, own_basis = y.take(sm.pair_entries)
+    P = ((parent_basis * own_basis).reshape(m, 1, 16) @ sm.pair).reshape(m, 6, 6)
     # Pᵢ = Ad_{g_{0i}} = P_λ(i) Ad_{g_{λ(i),i}}, by doubling over the ancestry
     for ancestor in sm.jumps:
         P = P.take(ancestor, axis=0) @ P
     # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ (1 for the root); (S̃ θ̇, S̃ θ̈) (m, 12), (0, Ṽ̇₀) for the root
-    S = P.reshape(m * 36).take(sm.twist_entries).reshape(m, 1, 6)
-    S_rates = (S * y[8 * m :].reshape(m, 2, 6)).reshape(m, 12)
+    S = P.reshape(m * 36).take(sm.twist_entries)
+    S_rates = S * y[8 * m :].reshape(m, 12)
     # Ṽ^s = Aᵀ (S̃ θ̇) and Aᵀ S̃ θ̈ + Ṽ̇₀ (rows 0 and 1 of X); Ṽ̇^s = that + Aᵀ ad_{V^s} S̃ θ̇
     X = sm.descent.dot(S_rates).reshape(n, 2, 6)
     V = X[:, 0]
@@ -250,4 +256,4 @@ def _forces(sm: SmallModel, y: Array) -> Array:
     # F̃ = force z; F̃^s = P F̃; Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij: F̃^s carried to every
     # ancestor)
     F = (P @ (sm.force @ z)).reshape(n, 6)
-    return S[:n, 0].dot(F.T)
+    return S[:n, :6].dot(F.T)
