@@ -1,22 +1,30 @@
-"""Inverse dynamics of one state (or a few) with few numpy calls: the Newton–Euler equations
-of SPEC §3 over all joints at once, in the root frame, so that the number of numpy calls does
-not grow with the number of joints (only the pose chain does, as log₂ of the tree depth).
+"""Inverse dynamics of one state with few numpy calls: the Newton–Euler equations of SPEC §3
+over all joints at once, in the root frame, so that the number of numpy calls does not grow
+with the number of joints (only the pose chain does, as log₂ of the tree depth).
 :func:`urdfdyn.inverse_dynamics` takes it for a single state, q of shape (nq,).
 
 For one state the recursion of :mod:`urdfdyn.fast` costs a few hundred small numpy calls;
 here the same equations are sums over the ancestry, which are matrix products with the
 ancestry matrix A (A[j, i] = 1 when j is i or an ancestor of i, :func:`kinematics.ancestry`):
 
-- Pᵢ = Ad_{g_{0i}} = P_λ(i) Ad_{g_{λ(i),i}(θᵢ)} (a doubling scan over the ancestry), and the
-  spatial joint twists Sᵢ = Pᵢ ξᵢ;
+- Pᵢ = Ad_{g_{0i}} = P_λ(i) Ad_{g_{λ(i),i}(θᵢ)}: the products over a joint and its parent from
+  the products of their bases (cos θ, sin θ, 1, θ), then a doubling scan over the ancestry;
+  the spatial joint twists Sᵢ = Pᵢ ξᵢ;
 - spatial twists V^s = Aᵀ (S θ̇) and their derivatives V̇^s = V̇₀ + Aᵀ (S θ̈ + ad_{V^s} S θ̇)
   (Ṡⱼ = ad_{V^s_j} Sⱼ);
 - body twists Vᵢ = Pᵢ⁻¹ V^s_i, V̇ᵢ = Pᵢ⁻¹ V̇^s_i, body wrenches Fᵢ = Mᵢ V̇ᵢ − adᵀ_{Vᵢ} Mᵢ Vᵢ;
 - root-frame wrenches F^s = Pᵢ⁻ᵀ Fᵢ, carried to every ancestor: F^s_tot = A F^s;
-- τᵢ = Sᵢᵀ F^s_tot,i (= ξᵢᵀ of the body wrench of the subtree).
+- τᵢ = Sᵢᵀ F^s_tot,i (= ξᵢᵀ of the body wrench of the subtree), i.e. τᵢ = Σ_j A_ij Y_ij with
+  Y = S F^sᵀ, and with the mimic projection τ_q = vec(Y) K, K[(i, j), k] = A_ij S_ik.
 
 Pᵢ⁻¹ is never formed: Ad_g⁻¹ = Π Ad_gᵀ Π with Π the swap of the (v, ω) halves, so with twists
 and wrenches written in swapped rows (ω, v) and (m, f), Ṽ = Pᵀ Ṽ^s and F̃^s = P F̃.
+
+Arranged for the cost per numpy call (about 0.3 to 1 µs each here, far above the arithmetic):
+the state (q, q̇, q̈, V̇₀) enters through one complex matrix product whose entries iθ give cos θ
+and sin θ by one exp (e^{iθ} = cos θ + i sin θ); products of two vectors per joint are taken
+on equal-shape gathers (``take``), not broadcast; 2-D products by ``ndarray.dot``, which costs
+less per call than the matmul ufunc.
 """
 
 from __future__ import annotations
@@ -38,7 +46,6 @@ SWAP = np.array([3, 4, 5, 0, 1, 2])
 """Π: (v, ω) -> (ω, v), and (f, m) -> (m, f)."""
 
 
-
 @dataclass(frozen=True)
 class SmallModel:
     """Constants, in the aligned joint frames of :func:`urdfdyn.fast.aligned` (every joint
@@ -46,18 +53,19 @@ class SmallModel:
 
     ``state_map`` (3 nq + 7, 10 m) complex: x = (q, q̇, q̈, V̇₀, 1) -> y, per joint
     (iθ_λ, 1 + iθ_λ, iθ, 1 + iθ) (θ_λ(i) the parent's angle, 0 for the root); after
-    e^{iθ} = cos θ + i sin θ, y's floats are the bases b = (cos θ, sin θ, 1, θ) of the parent and
-    of the joint. Then the rates R (m, 2, 6) as floats: θ̇ᵢ and θ̈ᵢ six times each, and
-    (0, Ṽ̇₀ = Π V̇₀) for the root. ``pair`` (m, 16, 36):
+    e^{iθ} = cos θ + i sin θ, y's floats are the bases b = (cos θ, sin θ, 1, θ) of the parent
+    and of the joint (m, 2, 4). Then the rates R (m, 12) as floats: θ̇ᵢ and θ̈ᵢ six times each,
+    and (0, Ṽ̇₀ = Π V̇₀) for the root. ``pair_entries`` (2, 16 m): the floats of y that are
+    b_k(θ_λ(i)) and b_l(θᵢ), (i, k, l) in order. ``pair`` (m, 16, 36):
     P¹ᵢ = Ad_{g_{λ(λ(i)),i}} = Σ_kl b_k(θ_λ(i)) b_l(θᵢ) pair[i, 4k + l] where
-    Ad_{g_{λ(i),i}(θ)} = Σ_k b_k E_k (the root's E = (0, 0, 1, 0)). ``jumps`` (m,) the
-    ancestor index arrays of the rest of the doubling scan; ``twist_entries`` (6m,) the
-    entries of the flattened P that are S̃ᵢ = Π Pᵢ ξᵢ (for the root the diagonal of 1: S̃ = 1,
-    so that S̃ ∘ R is (0, Ṽ̇₀) there); ``descent`` [Aᵀ | 1] (n, m) and ``descent_joints`` Aᵀ
-    (n, n) (A the ancestry as floats); ``ad_table`` (36, 6) with
-    Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table; ``force`` (n, 6, 48) with
-    F̃ = Π (M V̇ − adᵀ_V M V) = force [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)]; ``coordinate_ancestry`` (n², nq)
-    K[(i, j), k] = A_ij S_ik: τ_q = vec(Y) K for Y_ij = S̃ᵢᵀ F̃^s_j."""
+    Ad_{g_{λ(i),i}(θ)} = Σ_k b_k E_k (the root's E = (0, 0, 1, 0), and its P¹ = 1).
+    ``jumps`` (m,) the ancestor index arrays of the rest of the doubling scan;
+    ``twist_entries`` (m, 12) the entries of the flattened P that are S̃ᵢ = Π Pᵢ ξᵢ, twice
+    (for the root the diagonal of 1: S̃ = 1, so that S̃ ∘ R is (0, Ṽ̇₀) there); ``descent``
+    [Aᵀ | 1] (n, m) and ``descent_joints`` Aᵀ (n, n) (A the ancestry as floats); ``ad_table``
+    (36, 6) with Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table; ``force`` (n, 6, 48) with
+    F̃ = Π (M V̇ − adᵀ_V M V) = force [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)]; ``coordinate_ancestry`` K (n², nq)
+    with K[(i, j), k] = A_ij S_ik: τ_q = vec(Y) K for Y_ij = S̃ᵢᵀ F̃^s_j."""
 
     nq: int
     n: int
@@ -213,7 +221,7 @@ def joint_forces_small(
     """τ (n,) of every moving joint for one state theta, theta_d, theta_dd (n,) and V̇₀ (6,)."""
     sm = small_model(model)
     n = sm.n
-    # θ_λ(i) from θ (0 for the root), then the blocks and rates of inverse_dynamics_one
+    # θ_λ(i) from θ (0 for the root), then the bases and rates of inverse_dynamics_one
     theta_parent = np.append(theta, 0.0)[model.joint_parent]
     theta_parent[model.joint_parent < 0] = 0.0
     bases = np.zeros((n + 1, 2, 4))
@@ -230,7 +238,7 @@ def joint_forces_small(
 def _forces(sm: SmallModel, y: Array) -> Array:
     """Y (n, n), Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij), from the bases
     b = (cos θ, sin θ, 1, θ) of the parent and of the joint (m, 2, 4) and the rates R
-    (m, 2, 6) of :class:`SmallModel`, flattened and joined (20 m,)."""
+    (m, 12) of :class:`SmallModel`, flattened and joined (20 m,)."""
     n, m = sm.n, sm.n + 1
     # b_k(θ_λ(i)) b_l(θᵢ) (m, 1, 16) and P¹ᵢ = Ad_{g_{λ(λ(i)),i}} from them
     parent_basis, own_basis = y.take(sm.pair_entries)
@@ -244,9 +252,9 @@ def _forces(sm: SmallModel, y: Array) -> Array:
     # Ṽ^s = Aᵀ (S̃ θ̇) and Aᵀ S̃ θ̈ + Ṽ̇₀ (rows 0 and 1 of X); Ṽ̇^s = that + Aᵀ ad_{V^s} S̃ θ̇
     X = sm.descent.dot(S_rates).reshape(n, 2, 6)
     V = X[:, 0]
-    bias = (V[:, :, None] * S_rates[:n, None, :6]).reshape(n, 36).dot(sm.ad_table)
+    ad_terms = (V[:, :, None] * S_rates[:n, None, :6]).reshape(n, 36).dot(sm.ad_table)
     Vd = X[:, 1]
-    Vd += sm.descent_joints.dot(bias)
+    Vd += sm.descent_joints.dot(ad_terms)
     # z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)] with the body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇)
     P = P[:n]
     body = X @ P
