@@ -21,10 +21,10 @@ Pᵢ⁻¹ is never formed: Ad_g⁻¹ = Π Ad_gᵀ Π with Π the swap of the (v,
 and wrenches written in swapped rows (ω, v) and (m, f), Ṽ = Pᵀ Ṽ^s and F̃^s = P F̃.
 
 Arranged for the cost per numpy call (about 0.3 to 1 µs each here, far above the arithmetic):
-the state (q, q̇, q̈, V̇₀) enters through one complex matrix product whose entries iθ give cos θ
-and sin θ by one exp (e^{iθ} = cos θ + i sin θ); products of two vectors per joint are taken
-on equal-shape gathers (``take``), not broadcast; 2-D products by ``ndarray.dot``, which costs
-less per call than the matmul ufunc.
+the state (q, q̇, q̈, V̇₀) enters through one matrix product whose floats, read as complex
+numbers, have entries iθ that give cos θ and sin θ by one exp (e^{iθ} = cos θ + i sin θ);
+products of two vectors per joint are taken on equal-shape gathers (``take``), not broadcast;
+2-D products by ``ndarray.dot``, which costs less per call than the matmul ufunc.
 """
 
 from __future__ import annotations
@@ -51,11 +51,11 @@ class SmallModel:
     """Constants, in the aligned joint frames of :func:`urdfdyn.fast.aligned` (every joint
     axis is z, so Sᵢ is a column of Pᵢ); index n stands for the root (Ad = 1), m = n + 1.
 
-    ``state_map`` (3 nq + 7, 10 m) complex: x = (q, q̇, q̈, V̇₀, 1) -> y, per joint
-    (iθ_λ, 1 + iθ_λ, iθ, 1 + iθ) (θ_λ(i) the parent's angle, 0 for the root); after
-    e^{iθ} = cos θ + i sin θ, y's floats are the bases b = (cos θ, sin θ, 1, θ) of the parent
-    and of the joint (m, 2, 4). Then the rates R (m, 12) as floats: θ̇ᵢ and θ̈ᵢ six times each,
-    and (0, Ṽ̇₀ = Π V̇₀) for the root. ``pair_entries`` (2, 16 m): the floats of y that are
+    ``state_map`` (3 nq + 7, 20 m): x = (q, q̇, q̈, V̇₀, 1) -> y, whose floats read as complex
+    numbers are per joint (iθ_λ, 1 + iθ_λ, iθ, 1 + iθ) (θ_λ(i) the parent's angle, 0 for the
+    root); after e^{iθ} = cos θ + i sin θ, y's floats are the bases b = (cos θ, sin θ, 1, θ)
+    of the parent and of the joint (m, 2, 4). Then the rates R (m, 12): θ̇ᵢ and θ̈ᵢ six times
+    each, and (0, Ṽ̇₀ = Π V̇₀) for the root. ``pair_entries`` (2, 16 m): the floats of y that are
     b_k(θ_λ(i)) and b_l(θᵢ), (i, k, l) in order. ``pair`` (m, 16, 36):
     P¹ᵢ = Ad_{g_{λ(λ(i)),i}} = Σ_kl b_k(θ_λ(i)) b_l(θᵢ) pair[i, 4k + l] where
     Ad_{g_{λ(i),i}(θ)} = Σ_k b_k E_k (the root's E = (0, 0, 1, 0), and its P¹ = 1).
@@ -129,7 +129,7 @@ def small_model(model: Model) -> SmallModel:
         reach *= 2
     # x = (q, q̇, q̈, V̇₀, 1) -> the floats (0, θ_λ, 1, θ_λ, 0, θ, 1, θ) of every joint, then
     # the rates R: θ = q Sᵀ + offset, θ̇ = q̇ Sᵀ, θ̈ = q̈ Sᵀ (θ_λ = 0 for the root),
-    # R[n] = (0, Ṽ̇₀); as a complex matrix (floats 2k and 2k + 1 the parts of entry k)
+    # R[n] = (0, Ṽ̇₀) (floats 2k and 2k + 1 of y are the parts of its complex entry k)
     theta = np.zeros((nq + 1, m))  # θ = (q, 1) theta
     theta[:nq, :n] = model.coordinate_matrix.T
     theta[nq, :n] = model.joint_offset
@@ -146,8 +146,7 @@ def small_model(model: Model) -> SmallModel:
     rates[nq : 2 * nq, :n, 0] = model.coordinate_matrix.T[:, :, None]
     rates[2 * nq : 3 * nq, :n, 1] = model.coordinate_matrix.T[:, :, None]
     rates[3 * nq + SWAP, n, 1, np.arange(6)] = 1.0
-    floats = np.hstack([blocks.reshape(rows, 8 * m), rates.reshape(rows, 12 * m)])
-    state_map = floats[:, 0::2] + 1j * floats[:, 1::2]
+    state_map = np.hstack([blocks.reshape(rows, 8 * m), rates.reshape(rows, 12 * m)])
     A = ancestry(model).astype(float)
     # S̃ᵢ = Π Pᵢ ξᵢ: entries (SWAP[r], 5) (ξ = (0, e_z)) or (SWAP[r], 2) (ξ = (e_z, 0)) of Pᵢ
     column = np.where(am.revolute, 5, 2)
@@ -187,7 +186,7 @@ def small_model(model: Model) -> SmallModel:
     return result
 
 
-_ONE = np.ones(1, complex)
+_ONE = np.ones(1)
 
 
 def inverse_dynamics_one(
@@ -207,12 +206,13 @@ def inverse_dynamics_one(
     x = np.concatenate((q, qd, qdd, base_acceleration, _ONE))  # type: ignore[arg-type]
     if np.count_nonzero(np.isfinite(x)) < len(x):
         return None
-    # per joint (iθ_λ, 1 + iθ_λ, iθ, 1 + iθ), then the rates; e^{iθ} = cos θ + i sin θ in place
+    # per joint (iθ_λ, 1 + iθ_λ, iθ, 1 + iθ) as complex numbers, then the rates;
+    # e^{iθ} = cos θ + i sin θ in place
     y = x.dot(sm.state_map)
-    turns = y[0 : 4 * (sm.n + 1) : 2]
+    turns = y.view(np.complex128)[0 : 4 * (sm.n + 1) : 2]
     np.exp(turns, out=turns)
     # τ_q = Σ_ij A_ij S_ik Y_ij
-    return _forces(sm, y.view(np.float64)).reshape(sm.n * sm.n).dot(sm.coordinate_ancestry)
+    return _forces(sm, y).reshape(sm.n * sm.n).dot(sm.coordinate_ancestry)
 
 
 def joint_forces_small(
