@@ -71,6 +71,7 @@ def inverse_dynamics(
     q, qd, qdd = batch_states(model, q=q, qd=qd, qdd=qdd)
     if tool_wrenches is None:
         if q.ndim == 1:
+            # a converted one state (lists, other dtypes, array subclasses): the small path
             tau = inverse_dynamics_one(model, q, qd, qdd, Vd0)
             if tau is not None:
                 return tau
