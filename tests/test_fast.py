@@ -238,3 +238,19 @@ def test_angles_where_tan_half_angle_is_extreme(erd_dir):
     _, qd, qdd = random_states(model, N, seed=13)
     err = _error(urdfdyn.inverse_dynamics(model, q, qd, qdd), _plain(model, q, qd, qdd))
     assert err <= TOLERANCE, f"tau at extreme half-angle tangents differs by {err:.2e}"
+
+
+def test_one_state_constants_are_cached_per_model_and_dropped_with_it(erd_dir):
+    import gc
+
+    model = urdfdyn.load(erd_dir / "panda_description/urdf/panda.urdf")
+    q, qd, qdd = (x[0] for x in random_states(model, 1, seed=15))
+    tau = urdfdyn.inverse_dynamics(model, q, qd, qdd)
+    key = id(model)
+    assert fast_small._SMALL[key][1] is fast_small.small_model(model), "constants cached"
+    # a second model of the same robot has its own constants and the same τ
+    other = urdfdyn.load(erd_dir / "panda_description/urdf/panda.urdf")
+    assert np.array_equal(urdfdyn.inverse_dynamics(other, q, qd, qdd), tau), "τ of a reload"
+    del model
+    gc.collect()
+    assert key not in fast_small._SMALL, "constants of a dead model are dropped"
