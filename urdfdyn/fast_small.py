@@ -1,28 +1,36 @@
-"""Inverse dynamics of one state (or a few) with few numpy calls: the Newton–Euler equations
-of SPEC §3 over all joints at once, in the root frame, so that the number of numpy calls does
-not grow with the number of joints (only the pose chain does, as log₂ of the tree depth).
+"""Inverse dynamics of one state with few numpy calls: the Newton–Euler equations of SPEC §3
+over all joints at once, in the root frame, so that the number of numpy calls does not grow
+with the number of joints (only the pose chain does, as log₂ of the tree depth).
 :func:`urdfdyn.inverse_dynamics` takes it for a single state, q of shape (nq,).
 
 For one state the recursion of :mod:`urdfdyn.fast` costs a few hundred small numpy calls;
 here the same equations are sums over the ancestry, which are matrix products with the
 ancestry matrix A (A[j, i] = 1 when j is i or an ancestor of i, :func:`kinematics.ancestry`):
 
-- Pᵢ = Ad_{g_{0i}} = P_λ(i) Ad_{g_{λ(i),i}(θᵢ)} (a doubling scan over the ancestry), and the
-  spatial joint twists Sᵢ = Pᵢ ξᵢ;
+- Pᵢ = Ad_{g_{0i}} = P_λ(i) Ad_{g_{λ(i),i}(θᵢ)}: the products over a joint and its parent from
+  the products of their bases (cos θ, sin θ, 1, θ), then a doubling scan over the ancestry;
+  the spatial joint twists Sᵢ = Pᵢ ξᵢ;
 - spatial twists V^s = Aᵀ (S θ̇) and their derivatives V̇^s = V̇₀ + Aᵀ (S θ̈ + ad_{V^s} S θ̇)
   (Ṡⱼ = ad_{V^s_j} Sⱼ);
 - body twists Vᵢ = Pᵢ⁻¹ V^s_i, V̇ᵢ = Pᵢ⁻¹ V̇^s_i, body wrenches Fᵢ = Mᵢ V̇ᵢ − adᵀ_{Vᵢ} Mᵢ Vᵢ;
 - root-frame wrenches F^s = Pᵢ⁻ᵀ Fᵢ, carried to every ancestor: F^s_tot = A F^s;
-- τᵢ = Sᵢᵀ F^s_tot,i (= ξᵢᵀ of the body wrench of the subtree).
+- τᵢ = Sᵢᵀ F^s_tot,i (= ξᵢᵀ of the body wrench of the subtree), i.e. τᵢ = Σ_j A_ij Y_ij with
+  Y = S F^sᵀ, and with the mimic projection τ_q = vec(Y) K, K[(i, j), k] = A_ij S_ik.
 
 Pᵢ⁻¹ is never formed: Ad_g⁻¹ = Π Ad_gᵀ Π with Π the swap of the (v, ω) halves, so with twists
 and wrenches written in swapped rows (ω, v) and (m, f), Ṽ = Pᵀ Ṽ^s and F̃^s = P F̃.
+
+Arranged for the cost per numpy call (about 0.3 to 1 µs each here, far above the arithmetic):
+the state (q, q̇, q̈, V̇₀) enters through one matrix product whose floats, read as complex
+numbers, have entries iθ that give cos θ and sin θ by one exp (e^{iθ} = cos θ + i sin θ);
+products of two vectors per joint are taken on equal-shape gathers (``take``), not broadcast;
+2-D products by ``ndarray.dot``, which costs less per call than the matmul ufunc.
 """
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
-from weakref import WeakKeyDictionary
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,168 +45,223 @@ Array = NDArray[np.float64]
 SWAP = np.array([3, 4, 5, 0, 1, 2])
 """Π: (v, ω) -> (ω, v), and (f, m) -> (m, f)."""
 
-_IDENTITY = np.eye(6)
-
 
 @dataclass(frozen=True)
 class SmallModel:
     """Constants, in the aligned joint frames of :func:`urdfdyn.fast.aligned` (every joint
-    axis is z, so Sᵢ is a column of Pᵢ): ``local`` (n, 4, 36) with
-    Ad_{g_{λ(i),i}(θ)} = Σ_k b_k local[i, k] for b = (1, cos θ, sin θ, θ); ``jumps`` the
-    ancestor index arrays of the doubling scan (index n: the root, identity);
-    ``twist_entries`` (6n,) the entries of the flattened P that are S̃ = Π Pᵢ ξᵢ;
-    ``ancestry`` A and ``descent`` Aᵀ (n, n) as floats, ``descent_base`` [Aᵀ | 1] (n, n+1);
-    ``ad_table`` (36, 6) with Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table; ``force`` (n, 6, 42) with
-    F̃ = Π (M V̇ − adᵀ_V M V) = force [Ṽ̇; vec(Ṽ Ṽᵀ)]; ``coordinates`` Sᵀ (nq, n) and
-    ``offset`` (n,) of θ = q Sᵀ + offset; ``state_map`` (3 nq, 6n) and ``state_offset``
-    (n, 6) with (q, q̇, q̈) state_map + state_offset = (1, θ, θ, θ, θ̇, θ̈) of every joint."""
+    axis is z, so Sᵢ is a column of Pᵢ); index n stands for the root (Ad = 1), m = n + 1.
 
-    local: Array
+    ``state_map`` (3 nq + 7, 20 m): x = (q, q̇, q̈, V̇₀, 1) -> y, whose floats read as complex
+    numbers are per joint (iθ_λ, 1 + iθ_λ, iθ, 1 + iθ) (θ_λ(i) the parent's angle, 0 for the
+    root); after e^{iθ} = cos θ + i sin θ, y's floats are the bases b = (cos θ, sin θ, 1, θ)
+    of the parent and of the joint (m, 2, 4). Then the rates R (m, 12): θ̇ᵢ and θ̈ᵢ six times
+    each, and (0, Ṽ̇₀ = Π V̇₀) for the root. ``pair_entries`` (2, 16 m): the floats of y that are
+    b_k(θ_λ(i)) and b_l(θᵢ), (i, k, l) in order. ``pair`` (m, 16, 36):
+    P¹ᵢ = Ad_{g_{λ(λ(i)),i}} = Σ_kl b_k(θ_λ(i)) b_l(θᵢ) pair[i, 4k + l] where
+    Ad_{g_{λ(i),i}(θ)} = Σ_k b_k E_k (the root's E = (0, 0, 1, 0), and its P¹ = 1).
+    ``jumps`` (m,) the ancestor index arrays of the rest of the doubling scan;
+    ``twist_entries`` (m, 12) the entries of the flattened P that are S̃ᵢ = Π Pᵢ ξᵢ, twice
+    (for the root the diagonal of 1: S̃ = 1, so that S̃ ∘ R is (0, Ṽ̇₀) there); ``descent``
+    [Aᵀ | 1] (n, m) and ``descent_joints`` Aᵀ (n, n) (A the ancestry as floats); ``ad_table``
+    (36, 6) with Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table; ``force`` (n, 6, 48) with
+    F̃ = Π (M V̇ − adᵀ_V M V) = force [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)]; ``coordinate_ancestry`` K (n², nq)
+    with K[(i, j), k] = A_ij S_ik: τ_q = vec(Y) K for Y_ij = S̃ᵢᵀ F̃^s_j."""
+
+    nq: int
+    n: int
+    state_map: Array
+    pair: Array
     jumps: tuple[NDArray[np.int64], ...]
     twist_entries: NDArray[np.int64]
+    pair_entries: NDArray[np.int64]
     ancestry: Array
-    descent_base: Array
     descent: Array
+    descent_joints: Array
     ad_table: Array
     force: Array
-    coordinates: Array
-    state_map: Array
-    state_offset: Array
-    offset: Array
+    coordinate_ancestry: Array
 
 
-_SMALL: WeakKeyDictionary[Model, SmallModel] = WeakKeyDictionary()
+_SMALL: dict[int, tuple[weakref.ref[Model], SmallModel]] = {}
+"""id(model) -> (a weak reference to it, its constants); the entry goes with the model. (A
+dict by id, not a WeakKeyDictionary: its look-up makes a weak reference each time.)"""
 
 
 def small_model(model: Model) -> SmallModel:
     """The constants of ``model`` for this path (computed once per model, then cached)."""
-    try:
-        return _SMALL[model]
-    except KeyError:
-        pass
+    entry = _SMALL.get(id(model))
+    if entry is not None and entry[0]() is model:
+        return entry[1]
     am = aligned(model)
-    n = model.n_joints
-    # Ad_{g_{λ(i),i}(θ)} = Ad_H Ad_{exp(e_z θ)}, Ad_{exp} = E₀ + cos θ E₁ + sin θ E₂ + θ E₃:
+    n, nq = model.n_joints, model.nq
+    m = n + 1
+    # Ad_{g_{λ(i),i}(θ)} = Ad_H Ad_{exp(e_z θ)}, Ad_{exp} = cos θ E_c + sin θ E_s + E_1 + θ E_θ:
     # blockdiag(Rz(θ), Rz(θ)) for a rotation, [[I, θ ẑ], [0, I]] for a translation.
     z_hat = hat([0.0, 0.0, 1.0])
     rotation = np.zeros((4, 6, 6))
-    rotation[0] = np.diag([0.0, 0, 1, 0, 0, 1])
-    rotation[1] = np.diag([1.0, 1, 0, 1, 1, 0])
-    rotation[2, :3, :3] = rotation[2, 3:, 3:] = z_hat
+    rotation[0] = np.diag([1.0, 1, 0, 1, 1, 0])
+    rotation[1, :3, :3] = rotation[1, 3:, 3:] = z_hat
+    rotation[2] = np.diag([0.0, 0, 1, 0, 0, 1])
     translation = np.zeros((4, 6, 6))
-    translation[0] = np.eye(6)
+    translation[2] = np.eye(6)
     translation[3, :3, 3:] = z_hat
-    local = np.zeros((n, 4, 36))
+    local = np.zeros((m, 4, 6, 6))
+    local[n, 2] = np.eye(6)  # the root: Ad = 1 whatever its basis
     for i in range(n):
-        Ad_H = np.linalg.inv(am.X[i])
-        local[i] = (Ad_H @ (rotation if am.revolute[i] else translation)).reshape(4, 36)
-    # Doubling scan: after step k every Pᵢ is the product over its 2ᵏ nearest ancestors.
-    ancestor = np.append(np.where(model.joint_parent < 0, n, model.joint_parent), n)
+        local[i] = np.linalg.inv(am.X[i]) @ (rotation if am.revolute[i] else translation)
+    # P¹ᵢ = Ad_{g_{λ(i)}} Ad_{g_i} = Σ_kl b_k(θ_λ(i)) b_l(θᵢ) E^λ(i)_k E^i_l (the root's
+    # P¹ = 1: its basis is (1, 0, 1, 0), so only the term 1·1 is kept)
+    parent = np.append(np.where(model.joint_parent < 0, n, model.joint_parent), n)
+    pair = np.einsum("ikab,ilbc->iklac", local[parent], local).reshape(m, 16, 36)
+    pair[n] = 0.0
+    pair[n, 4 * 2 + 2] = np.eye(6).ravel()
+    # Doubling scan from P¹: after step k every Pᵢ is the product over its 2ᵏ⁺¹ nearest
+    # ancestors (ancestor[i]: the 2ᵏ⁺¹-th ancestor, n past the root)
+    ancestor = parent[parent]
     depth = np.zeros(n, np.int64)
     for i in range(n):
         p = model.joint_parent[i]
         depth[i] = 1 if p < 0 else depth[p] + 1
-    jumps, reach = [], 1
+    jumps, reach = [], 2
     while reach < depth.max(initial=0):
-        jumps.append(ancestor[:n].copy())
+        jumps.append(ancestor.copy())
         ancestor = ancestor[ancestor]
         reach *= 2
-    # (q, q̇, q̈) -> (1, θ, θ, θ, θ̇, θ̈) per joint: θ = q Sᵀ + offset, θ̇ = q̇ Sᵀ, θ̈ = q̈ Sᵀ
-    S_T, nq = model.coordinate_matrix.T, model.nq
-    state_map = np.zeros((3, nq, n, 6))
-    state_map[0, :, :, 1] = state_map[0, :, :, 2] = state_map[0, :, :, 3] = S_T
-    state_map[1, :, :, 4] = S_T
-    state_map[2, :, :, 5] = S_T
-    state_offset = np.zeros((n, 6))
-    state_offset[:, 0] = 1.0
-    state_offset[:, 1:4] = model.joint_offset[:, None]
+    # x = (q, q̇, q̈, V̇₀, 1) -> the floats (0, θ_λ, 1, θ_λ, 0, θ, 1, θ) of every joint, then
+    # the rates R: θ = q Sᵀ + offset, θ̇ = q̇ Sᵀ, θ̈ = q̈ Sᵀ (θ_λ = 0 for the root),
+    # R[n] = (0, Ṽ̇₀) (floats 2k and 2k + 1 of y are the parts of its complex entry k)
+    theta = np.zeros((nq + 1, m))  # θ = (q, 1) theta
+    theta[:nq, :n] = model.coordinate_matrix.T
+    theta[nq, :n] = model.joint_offset
+    theta_parent = theta[:, parent]
+    theta_parent[:, parent == n] = 0.0
+    rows = 3 * nq + 7
+    blocks = np.zeros((rows, m, 8))
+    q_rows = [*range(nq), rows - 1]
+    for column in (1, 3):
+        blocks[q_rows, :, column] = theta_parent
+        blocks[q_rows, :, column + 4] = theta
+    blocks[-1, :, 2] = blocks[-1, :, 6] = 1.0
+    rates = np.zeros((rows, m, 2, 6))
+    rates[nq : 2 * nq, :n, 0] = model.coordinate_matrix.T[:, :, None]
+    rates[2 * nq : 3 * nq, :n, 1] = model.coordinate_matrix.T[:, :, None]
+    rates[3 * nq + SWAP, n, 1, np.arange(6)] = 1.0
+    state_map = np.hstack([blocks.reshape(rows, 8 * m), rates.reshape(rows, 12 * m)])
     A = ancestry(model).astype(float)
     # S̃ᵢ = Π Pᵢ ξᵢ: entries (SWAP[r], 5) (ξ = (0, e_z)) or (SWAP[r], 2) (ξ = (e_z, 0)) of Pᵢ
     column = np.where(am.revolute, 5, 2)
     twist_entries = (36 * np.arange(n)[:, None] + 6 * SWAP + column[:, None]).ravel()
+    twist_entries = np.append(twist_entries, 36 * n + 7 * np.arange(6)).reshape(m, 6)
     e = np.eye(6)
     ad_table = np.stack([ad(e[a])[SWAP][:, b] for a in SWAP for b in SWAP])
-    force = np.zeros((n, 6, 42))
+    force = np.zeros((n, 6, 48))
     for i in range(n):
         M = am.M[i]
         Q = np.stack([-ad(e[a]).T @ M @ e[b] for a in SWAP for b in SWAP], axis=1)
-        force[i] = np.hstack([M[SWAP][:, SWAP], Q[SWAP]])
+        force[i, :, 6:] = np.hstack([M[SWAP][:, SWAP], Q[SWAP]])
     result = SmallModel(
-        local=local,
+        nq=nq,
+        n=n,
+        state_map=state_map,
+        pair=pair,
         jumps=tuple(jumps),
-        twist_entries=twist_entries,
+        twist_entries=np.hstack([twist_entries, twist_entries]),
+        pair_entries=np.stack(
+            [
+                (8 * np.arange(m)[:, None, None] + np.arange(4)[:, None] + 0 * np.arange(4)),
+                (8 * np.arange(m)[:, None, None] + 4 + 0 * np.arange(4)[:, None] + np.arange(4)),
+            ]
+        ).reshape(2, 16 * m),
         ancestry=A,
-        descent_base=np.hstack([A.T, np.ones((n, 1))]),
-        descent=A.T.copy(),
+        descent=np.hstack([A.T, np.ones((n, 1))]),
+        descent_joints=A.T.copy(),
         ad_table=ad_table,
         force=force,
-        coordinates=model.coordinate_matrix.T.copy(),
-        state_map=state_map.reshape(3 * model.nq, 6 * n),
-        state_offset=state_offset,
-        offset=model.joint_offset.copy(),
+        coordinate_ancestry=(A[:, :, None] * model.coordinate_matrix[:, None, :]).reshape(
+            n * n, nq
+        ),
     )
-    _SMALL[model] = result
+    key = id(model)
+    _SMALL[key] = (weakref.ref(model, lambda _, key=key: _SMALL.pop(key, None)), result)
     return result
 
 
-def inverse_dynamics_small(
-    model: Model, q: Array, qd: Array, qdd: Array, base_acceleration: Array
-) -> Array:
-    """τ (B, nq) for q, qd, qdd (B, nq) and V̇₀ (6,): coordinates in and out."""
+_ONE = np.ones(1)
+
+
+def inverse_dynamics_one(
+    model: Model, q: object, qd: object, qdd: object, base_acceleration: Array
+) -> Array | None:
+    """τ (nq,) for one state q, qd, qdd: float64 arrays (nq,), and V̇₀ (6,). None when the
+    state is not that or an entry is not finite: the caller's batch_states then converts it
+    or names the bad entry."""
     sm = small_model(model)
-    B, n = q.shape[0], len(sm.offset)
-    # (1, θ, θ, θ, θ̇, θ̈) of every joint, θ = q Sᵀ + offset, θ̇ = q̇ Sᵀ, θ̈ = q̈ Sᵀ; then
-    # b = (1, cos θ, sin θ, θ) and (θ̇, θ̈) are views of it
-    joint = (np.concatenate((q, qd, qdd), axis=1) @ sm.state_map).reshape(B, n, 6)
-    joint += sm.state_offset
-    np.cos(joint[..., 1], out=joint[..., 1])
-    np.sin(joint[..., 2], out=joint[..., 2])
-    basis, rates = joint[..., None, 0:4], joint[..., 4:6, None]
-    return _forces(sm, basis, rates, base_acceleration) @ sm.coordinates.T
+    one = (sm.nq,)
+    if not (
+        type(q) is type(qd) is type(qdd) is np.ndarray
+        and q.shape == qd.shape == qdd.shape == one  # type: ignore[attr-defined]
+        and q.dtype == qd.dtype == qdd.dtype == np.float64  # type: ignore[attr-defined]
+    ):
+        return None
+    x = np.concatenate((q, qd, qdd, base_acceleration, _ONE))  # type: ignore[arg-type]
+    if np.count_nonzero(np.isfinite(x)) < len(x):
+        return None
+    # per joint (iθ_λ, 1 + iθ_λ, iθ, 1 + iθ) as complex numbers, then the rates;
+    # e^{iθ} = cos θ + i sin θ in place
+    y = x.dot(sm.state_map)
+    turns = y.view(np.complex128)[0 : 4 * (sm.n + 1) : 2]
+    np.exp(turns, out=turns)
+    # τ_q = Σ_ij A_ij S_ik Y_ij
+    return _forces(sm, y).reshape(sm.n * sm.n).dot(sm.coordinate_ancestry)
 
 
 def joint_forces_small(
     model: Model, theta: Array, theta_d: Array, theta_dd: Array, base_acceleration: Array
 ) -> Array:
-    """τ (B, n) of every moving joint for theta, theta_d, theta_dd (B, n) and V̇₀ (6,)."""
+    """τ (n,) of every moving joint for one state theta, theta_d, theta_dd (n,) and V̇₀ (6,)."""
     sm = small_model(model)
-    basis = np.stack([np.ones_like(theta), np.cos(theta), np.sin(theta), theta], -1)
-    rates = np.stack([theta_d, theta_dd], -1)[..., None]
-    return _forces(sm, basis[..., None, :], rates, base_acceleration)
+    n = sm.n
+    # θ_λ(i) from θ (0 for the root), then the bases and rates of inverse_dynamics_one
+    theta_parent = np.append(theta, 0.0)[model.joint_parent]
+    theta_parent[model.joint_parent < 0] = 0.0
+    bases = np.zeros((n + 1, 2, 4))
+    bases[:, :, 0], bases[:, :, 2] = 1.0, 1.0
+    for who, angle in enumerate((theta_parent, theta)):
+        bases[:n, who] = np.stack([np.cos(angle), np.sin(angle), np.ones(n), angle], axis=-1)
+    rates = np.zeros((n + 1, 2, 6))
+    rates[:n, 0], rates[:n, 1] = theta_d[:, None], theta_dd[:, None]
+    rates[n, 1] = np.asarray(base_acceleration, float)[SWAP]
+    Y = _forces(sm, np.concatenate([bases.ravel(), rates.ravel()]))
+    return (sm.ancestry * Y).sum(axis=1)
 
 
-def _forces(sm: SmallModel, basis: Array, rates: Array, base_acceleration: Array) -> Array:
-    """τ (B, n) from b (B, n, 1, 4) and (θ̇, θ̈) (B, n, 2, 1)."""
-    B, n = basis.shape[:2]
-    # Ad_{g_{λ(i),i}} = Σ_k b_k local_k, and the root's identity at index n (two buffers
-    # for the scan)
-    P2 = np.empty((2, B, n + 1, 6, 6))
-    P2[:, :, n] = _IDENTITY
-    np.matmul(basis, sm.local, out=P2[0, :, :n].reshape(B, n, 1, 36))
+def _forces(sm: SmallModel, y: Array) -> Array:
+    """Y (n, n), Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij), from the bases
+    b = (cos θ, sin θ, 1, θ) of the parent and of the joint (m, 2, 4) and the rates R
+    (m, 12) of :class:`SmallModel`, flattened and joined (20 m,)."""
+    n, m = sm.n, sm.n + 1
+    # b_k(θ_λ(i)) b_l(θᵢ) (m, 1, 16) and P¹ᵢ = Ad_{g_{λ(λ(i)),i}} from them
+    parent_basis, own_basis = y.take(sm.pair_entries)
+    P = ((parent_basis * own_basis).reshape(m, 1, 16) @ sm.pair).reshape(m, 6, 6)
     # Pᵢ = Ad_{g_{0i}} = P_λ(i) Ad_{g_{λ(i),i}}, by doubling over the ancestry
-    for step, ancestor in enumerate(sm.jumps):
-        old, new = P2[step % 2], P2[1 - step % 2]
-        np.matmul(old.take(ancestor, axis=1), old[:, :n], out=new[:, :n])
-    P = P2[len(sm.jumps) % 2, :, :n]
-    # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ; (S̃ θ̇, S̃ θ̈)
-    S = P.reshape(B, n * 36).take(sm.twist_entries, axis=1).reshape(B, n, 6)
-    S_rates = S[..., None, :] * rates
-    # Ṽ^s = Aᵀ (S̃ θ̇); Ṽ̇^s = [Aᵀ | 1] (S̃ θ̈ + ad_{V^s} S̃ θ̇; V̇₀) (rows 0 and 1 of X)
-    X = np.empty((B, n, 2, 6))
-    np.matmul(sm.descent, S_rates[..., 0, :], out=X[..., 0, :])
-    Vd_terms = np.empty((B, n + 1, 6))
-    Vd_terms[:, n] = base_acceleration[SWAP]
-    products = (X[..., 0, :, None] * S_rates[..., 0, None, :]).reshape(B, n, 36)
-    np.matmul(products, sm.ad_table, out=Vd_terms[:, :n])
-    np.add(Vd_terms[:, :n], S_rates[..., 1, :], out=Vd_terms[:, :n])
-    np.matmul(sm.descent_base, Vd_terms, out=X[..., 1, :])
-    # body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇), then z = [Ṽ̇; vec(Ṽ Ṽᵀ)] (from another array than z:
-    # numpy copies operands that share memory with the output)
-    Xb = X @ P
-    z = np.empty((B, n, 42))
-    np.copyto(z[..., :6], Xb[..., 1, :])
-    np.multiply(Xb[..., 0, :, None], Xb[..., 0, None, :], out=z[..., 6:].reshape(B, n, 6, 6))
-    # F̃ = force z; F̃^s = P F̃, carried to every ancestor: F̃^s_tot = A F̃^s
-    F_tot = sm.ancestry @ (P @ (sm.force @ z[..., None]))[..., 0]
-    # τᵢ = S̃ᵢᵀ F̃^s_tot,i
-    return (S[..., None, :] @ F_tot[..., None])[..., 0, 0]
+    for ancestor in sm.jumps:
+        P = P.take(ancestor, axis=0) @ P
+    # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ (1 for the root); (S̃ θ̇, S̃ θ̈) (m, 12), (0, Ṽ̇₀) for the root
+    S = P.reshape(m * 36).take(sm.twist_entries)
+    S_rates = S * y[8 * m :].reshape(m, 12)
+    # Ṽ^s = Aᵀ (S̃ θ̇) and Aᵀ S̃ θ̈ + Ṽ̇₀ (rows 0 and 1 of X); Ṽ̇^s = that + Aᵀ ad_{V^s} S̃ θ̇
+    X = sm.descent.dot(S_rates).reshape(n, 2, 6)
+    V = X[:, 0]
+    ad_terms = (V[:, :, None] * S_rates[:n, None, :6]).reshape(n, 36).dot(sm.ad_table)
+    Vd = X[:, 1]
+    Vd += sm.descent_joints.dot(ad_terms)
+    # z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)] with the body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇)
+    P = P[:n]
+    body = X @ P
+    z = np.empty((n, 48, 1))
+    z[:, :12, 0] = body.reshape(n, 12)
+    np.multiply(body[:, 0, :, None], body[:, 0, None, :], out=z[:, 12:, 0].reshape(n, 6, 6))
+    # F̃ = force z; F̃^s = P F̃; Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij: F̃^s carried to every
+    # ancestor)
+    F = (P @ (sm.force @ z)).reshape(n, 6)
+    return S[:n, :6].dot(F.T)
