@@ -181,7 +181,7 @@ def forward_dynamics(
     q, qd, tau = batch_states(model, q=q, qd=qd, tau=tau)
     if q.ndim == 1 and tool_wrenches is None:
         # One state (a simulator's stage): M from the low-latency inverse dynamics.
-        return _forward_dynamics_one_state(model, q, qd, tau, base_acceleration(gravity))
+        return _forward_dynamics_one_state(model, q, qd, tau, gravity)
     bias = inverse_dynamics(
         model, q, qd, np.zeros_like(q), gravity=gravity, tool_wrenches=tool_wrenches
     )
@@ -198,22 +198,17 @@ def forward_dynamics(
 
 
 def _forward_dynamics_one_state(
-    model: Model, q: Array, qd: Array, tau: Array, Vd0: Array
+    model: Model, q: Array, qd: Array, tau: Array, gravity: ArrayLike
 ) -> Array:
-    """qdd (nq,) for one state, in a few dozen numpy calls: with no gravity and no velocity,
-    inverse dynamics is M qdd, so the columns of M are ID(q, 0, e_j) (one batched call of
-    :mod:`urdfdyn.fast_small`), and the bias is ID(q, qd, 0); then Cholesky."""
-    nq = model.nq
-    if nq == 0:
+    """qdd (nq,) for one state: the bias ID(q, qd, 0) from the low-latency path
+    (:mod:`urdfdyn.fast_small`), M from the composite-rigid-body algorithm, then Cholesky
+    (numpy's LAPACK on one small matrix beats the batched row layout here)."""
+    from .fast_crba import mass_matrix_aligned
+
+    if model.nq == 0:
         return np.zeros(0)
-    # b = C(q, qd) qd + N(q) = ID(q, qd, 0) with gravity.
-    zero = np.zeros((1, nq))
-    bias = inverse_dynamics_small(model, q[None], qd[None], zero, Vd0)[0]
-    # M e_j = ID(q, 0, e_j) with V̇₀ = 0: row j of the result is column j of M.
-    columns = inverse_dynamics_small(
-        model, np.broadcast_to(q, (nq, nq)), np.zeros((nq, nq)), np.eye(nq), np.zeros(6)
-    )
-    M = 0.5 * (columns + columns.T)
+    bias = inverse_dynamics(model, q, qd, np.zeros(model.nq), gravity=gravity)
+    M = mass_matrix_aligned(model, q[None])[0]
     try:
         L = np.linalg.cholesky(M)
     except np.linalg.LinAlgError:
