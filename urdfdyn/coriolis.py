@@ -87,6 +87,9 @@ class CoriolisConstants:
     parent: NDArray[np.int64]
     lower_index: NDArray[np.int64]
     unrelated_index: NDArray[np.int64]
+    primary: NDArray[np.int64]
+    primary_first: bool
+    mimic: tuple[tuple[int, int, float], ...]
 
 
 _CONSTANTS: WeakKeyDictionary[Model, CoriolisConstants] = WeakKeyDictionary()
@@ -130,6 +133,16 @@ def constants(model: Model) -> CoriolisConstants:
     carries = ancestry(model)
     composite_mass = carries.astype(float) @ mass  # Σ over the subtree of each joint
     strict_below = (carries & ~np.eye(n, dtype=bool)).T
+    # The joint of each coordinate, and (joint, its coordinate's joint, multiplier) of every
+    # coupled mimic joint.
+    coordinate = model.joint_coordinate
+    own = np.array([j.coordinate >= 0 for j in model.joints], dtype=bool)
+    primary = np.flatnonzero(own)
+    assert np.array_equal(coordinate[primary], np.arange(model.nq))
+    mimic = tuple(
+        (int(j), int(primary[coordinate[j]]), float(model.joint_multiplier[j]))
+        for j in np.flatnonzero(~own)
+    )
     result = CoriolisConstants(
         R_home,
         p_home,
@@ -143,6 +156,9 @@ def constants(model: Model) -> CoriolisConstants:
         model.joint_parent,
         np.flatnonzero(strict_below),
         np.flatnonzero(~(carries | carries.T)),
+        primary,
+        bool(np.array_equal(primary, np.arange(model.nq))),
+        mimic,
     )
     _CONSTANTS[model] = result
     return result
@@ -153,8 +169,7 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
     :attr:`~urdfdyn.model.Model.coordinate_matrix`."""
     N, n, nq = q.shape[0], model.n_joints, model.nq
     cc = constants(model)
-    coupling = model.coordinate_matrix
-    coupled = coupling.shape != (n, n) or not np.array_equal(coupling, np.eye(n))
+    coupled = nq != n
     C = np.empty((N, nq, nq))
     scratch: dict[int, dict[str, Array]] = {}  # by chunk length
     chunk = max(1, CHUNK_ROWS // max(n, 1))
@@ -168,8 +183,16 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
         theta_d = np.ascontiguousarray(model.joint_rates(qd[rows]).T)
         if coupled:
             C_theta = _chunk(cc, theta, theta_d, work, work["C"])  # (B, n, n)
-            # Sᵀ C_θ S, as B small products
-            np.matmul(np.matmul(coupling.T, C_theta, out=work["left"]), coupling, out=C[rows])
+            # Sᵀ C_θ S: each mimic joint's row, then column, added (× multiplier) to its
+            # coordinate's; then the coordinates' rows and columns.
+            for j, a, multiplier in cc.mimic:
+                C_theta[:, a] += multiplier * C_theta[:, j]
+            for j, a, multiplier in cc.mimic:
+                C_theta[:, :, a] += multiplier * C_theta[:, :, j]
+            if cc.primary_first:
+                C[rows] = C_theta[:, :nq, :nq]
+            else:
+                C[rows] = C_theta[:, cc.primary][:, :, cc.primary]
         else:
             _chunk(cc, theta, theta_d, work, C[rows])
     return C
@@ -183,6 +206,8 @@ ENTRY = ((0, 3, 4), (3, 1, 5), (4, 5, 2))
 # The arrays of one chunk, by name: joint-major ones for the pose recursion (Rj, pj and the
 # products d, T over joints), component-major ones after it (Tc is T transposed).
 _SHAPES = {
+    "c": ("n", "B"),
+    "s": ("n", "B"),
     "Rj": ("n", 3, 3, "B"),
     "pj": ("n", 3, "B"),
     "d": ("n", 1, "3B"),
@@ -202,7 +227,6 @@ _SHAPES = {
     "half_w_tau": (3, "n", "B"),
     "C": ("B", "n", "n"),
     "lower": ("B", "n", "n"),
-    "left": ("B", "nq", "n"),
 }
 
 
@@ -267,7 +291,16 @@ def _chunk(
     it on (component, joint, sample) arrays, one contiguous row per component. A rotation is
     stored by its columns."""
     n, B = theta.shape
-    c, s = np.cos(theta), np.sin(theta)
+    # cos θ, sin θ from t = tan(θ/2) (numpy vectorizes tan, not cos and sin): with
+    # w = 2 / (1 + t²), sin θ = t w and cos θ = 1 − t² w.
+    t = np.multiply(theta, 0.5, out=work["s"])
+    np.tan(t, out=t)
+    c = np.multiply(t, t, out=work["c"])
+    w = np.add(c, 1.0, out=work["a3"][0])
+    np.divide(2.0, w, out=w)
+    s = np.multiply(t, w, out=t)
+    c *= w
+    np.subtract(1.0, c, out=c)
     Rj, pj = work["Rj"], work["pj"]  # Rj[i, k] = Rᵢ e_k
 
     # Poses g_{0i} = g_{0λ} H exp(e_z θ): columns R_λ R_H, then the joint turns columns 0, 1.
