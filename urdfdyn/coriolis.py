@@ -44,6 +44,7 @@ Arrangement for throughput (as in :mod:`urdfdyn.fast`):
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from weakref import WeakKeyDictionary
 
@@ -169,20 +170,24 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
     :attr:`~urdfdyn.model.Model.coordinate_matrix`."""
     N, n, nq = q.shape[0], model.n_joints, model.nq
     cc = constants(model)
-    coupled = nq != n
     C = np.empty((N, nq, nq))
-    scratch: dict[int, dict[str, Array]] = {}  # by chunk length
-    chunk = max(1, CHUNK_ROWS // max(n, 1))
-    for start in range(0, N, chunk):
-        rows = slice(start, min(start + chunk, N))
-        B = rows.stop - rows.start
-        if B not in scratch:
-            scratch[B] = _scratch(n, nq, B)
-        work = scratch[B]
-        theta = np.ascontiguousarray(model.joint_positions(q[rows]).T)
-        theta_d = np.ascontiguousarray(model.joint_rates(qd[rows]).T)
-        if coupled:
-            C_theta = _chunk(cc, theta, theta_d, work, work["C"])  # (B, n, n)
+    # Chunks of equal working width W, a multiple of WIDTH (θ = θ̇ = 0 beyond the samples):
+    # a sample's products then do not depend on where it sits in the batch.
+    n_chunks = -(-N // max(1, CHUNK_ROWS // max(n, 1)))
+    chunk = max(1, -(-N // max(n_chunks, 1)))
+    W = -(-chunk // WIDTH) * WIDTH
+    work = _take_working_arrays(cc, W)
+    try:
+        theta, theta_d = work["theta"], work["theta_d"]
+        for start in range(0, N, chunk):
+            rows = slice(start, min(start + chunk, N))
+            b = rows.stop - rows.start
+            theta[:, :b] = model.joint_positions(q[rows]).T
+            theta_d[:, :b] = model.joint_rates(qd[rows]).T
+            if b < W:
+                theta[:, b:] = 0.0
+                theta_d[:, b:] = 0.0
+            C_theta = _chunk(cc, theta, theta_d, work, work["C"])  # (W, n, n)
             # Sᵀ C_θ S: each mimic joint's row, then column, added (× multiplier) to its
             # coordinate's; then the coordinates' rows and columns.
             for j, a, multiplier in cc.mimic:
@@ -190,12 +195,40 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
             for j, a, multiplier in cc.mimic:
                 C_theta[:, :, a] += multiplier * C_theta[:, :, j]
             if cc.primary_first:
-                C[rows] = C_theta[:, :nq, :nq]
+                C[rows] = C_theta[:b, :nq, :nq]
             else:
-                C[rows] = C_theta[:, cc.primary][:, :, cc.primary]
-        else:
-            _chunk(cc, theta, theta_d, work, C[rows])
+                C[rows] = C_theta[:b][:, cc.primary][:, :, cc.primary]
+    finally:
+        _keep_working_arrays(cc, W, work)
     return C
+
+
+WIDTH = 8
+"""The working width of a chunk is a multiple of this many samples (OpenBLAS's kernels round
+differently in their tails)."""
+
+_WORKING = threading.local()
+"""Per thread, the working arrays of the last call: (constants, width, arrays). Fresh pages
+cost a fault each on first touch, so consecutive calls for a model reuse them."""
+
+WORKING_BYTES = 32 * 2**20
+"""Working arrays up to this size are kept for the next call in the thread."""
+
+
+def _take_working_arrays(cc: CoriolisConstants, W: int) -> dict[str, Array]:
+    """The kept working arrays for cc and width W, taken out (a nested call gets fresh ones),
+    or fresh ones."""
+    entry = getattr(_WORKING, "arrays", None)
+    _WORKING.arrays = None
+    if entry is not None and entry[0] is cc and entry[1] == W:
+        return entry[2]
+    return _scratch(len(cc.parent), W)
+
+
+def _keep_working_arrays(cc: CoriolisConstants, W: int, work: dict[str, Array]) -> None:
+    """Keep the working arrays of this call for the next one in the thread (if small)."""
+    if work["C"].base.nbytes <= WORKING_BYTES:
+        _WORKING.arrays = (cc, W, work)
 
 
 # Symmetric 3×3 matrices are stored by the rows xx, yy, zz, xy, xz, yz; ENTRY[a][b] is the row
@@ -206,6 +239,8 @@ ENTRY = ((0, 3, 4), (3, 1, 5), (4, 5, 2))
 # The arrays of one chunk, by name: joint-major ones for the pose recursion (Rj, pj and the
 # products d, T over joints), component-major ones after it (Tc is T transposed).
 _SHAPES = {
+    "theta": ("n", "B"),
+    "theta_d": ("n", "B"),
     "c": ("n", "B"),
     "s": ("n", "B"),
     "Rj": ("n", 3, 3, "B"),
@@ -230,11 +265,10 @@ _SHAPES = {
 }
 
 
-def _scratch(n: int, nq: int, B: int) -> dict[str, Array]:
-    """The arrays of one chunk, allocated once per call and reused from chunk to chunk, as
-    views of one block (fresh memory costs a page fault per page on first touch; one large
-    block freed at the end of a call is typically reused by the next call without faults)."""
-    size = {"n": n, "B": B, "3B": 3 * B, "nq": nq}
+def _scratch(n: int, B: int) -> dict[str, Array]:
+    """The arrays of one chunk of width B, as views of one block, reused from chunk to chunk
+    and kept for the next call in the thread (:func:`_keep_working_arrays`)."""
+    size = {"n": n, "B": B, "3B": 3 * B}
     shapes = {k: tuple(size.get(x, x) for x in shape) for k, shape in _SHAPES.items()}
     block = np.empty(sum(int(np.prod(shape)) for shape in shapes.values()))
     views, at = {}, 0
