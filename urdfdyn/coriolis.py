@@ -237,7 +237,8 @@ SYM = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 ENTRY = ((0, 3, 4), (3, 1, 5), (4, 5, 2))
 
 # The arrays of one chunk, by name: joint-major ones for the pose recursion (Rj, pj and the
-# products d, T over joints), component-major ones after it (Tc is T transposed).
+# products d, T over joints, read after it through component-major views), component-major
+# ones after it.
 _SHAPES = {
     "theta": ("n", "B"),
     "theta_d": ("n", "B"),
@@ -247,9 +248,6 @@ _SHAPES = {
     "pj": ("n", 3, "B"),
     "d": ("n", 1, "3B"),
     "T": ("n", 3, "3B"),
-    "R": (3, 3, "n", "B"),
-    "Tc": (3, 3, "n", "B"),
-    "p": (3, "n", "B"),
     "S": (6, "n", "B"),
     "V": (6, "n", "B"),
     "Sd": (9, "n", "B"),
@@ -362,10 +360,10 @@ def _chunk(
     Rflat = Rj.reshape(n, 3, 3 * B)
     np.matmul(cc.moment[:, None, :], Rflat, out=work["d"])
     np.matmul(cc.inertia_com, Rflat, out=work["T"])
-    R, T, p = work["R"], work["Tc"], work["p"]  # R[k, a] = (Rᵢ e_k)_a
-    np.copyto(R, Rj.transpose(1, 2, 0, 3))
-    np.copyto(T, work["T"].reshape(n, 3, 3, B).transpose(1, 2, 0, 3))
-    np.copyto(p, pj.transpose(1, 0, 2))
+    # (Strided views: each (joint, sample) row of a component is contiguous.)
+    R = Rj.transpose(1, 2, 0, 3)  # R[k, a] = (Rᵢ e_k)_a
+    T = work["T"].reshape(n, 3, 3, B).transpose(1, 2, 0, 3)
+    p = pj.transpose(1, 0, 2)
     d = work["d"].reshape(n, 3, B).transpose(1, 0, 2)
     axis = R[2]
     m = cc.mass[:, None]
