@@ -70,7 +70,8 @@ class CoriolisConstants:
     ``R_home`` (n, 3, 3), ``p_home`` (n, 3) the pose of C'ᵢ in C'_λ(i) at θ = 0; ``mass``
     (n,), ``moment`` (n, 3) first moment m r, ``inertia_com`` (n, 3, 3) rotational inertia
     about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless
-    body); ``revolute`` (n,), ``prismatic`` the indices of the prismatic joints,
+    body); ``revolute`` (n,), ``prismatic`` the indices of the prismatic joints, ``turning``
+    one past the last revolute joint (the joints from it on have w = 0),
     ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,); ``lower_index`` the flat
     indices of the entries (i, j) of an n × n matrix where j strictly carries i
     (:func:`~urdfdyn.kinematics.ancestry`), ``unrelated_index`` those where neither carries
@@ -91,6 +92,7 @@ class CoriolisConstants:
     primary: NDArray[np.int64]
     primary_first: bool
     mimic: tuple[tuple[int, int, float], ...]
+    turning: int
 
 
 _CONSTANTS: WeakKeyDictionary[Model, CoriolisConstants] = WeakKeyDictionary()
@@ -160,6 +162,7 @@ def constants(model: Model) -> CoriolisConstants:
         primary,
         bool(np.array_equal(primary, np.arange(model.nq))),
         mimic,
+        int(np.flatnonzero(revolute)[-1]) + 1 if revolute.any() else 0,
     )
     _CONSTANTS[model] = result
     return result
@@ -389,9 +392,12 @@ def _chunk(
     # Ṡᵢ = [Vᵢ, Sᵢ] = (ω × u + v × w, ω × w); with wᵢ beside it for the pair products.
     Sd = work["Sd"]
     ud, wd = Sd[:3], Sd[3:6]
+    # (w = 0 for the prismatic joints from cc.turning on: their terms in w are left out.)
+    r = cc.turning
     _cross(omega, u, out=ud)
-    _cross_add(v, w, out=ud)
-    _cross(omega, w, out=wd)
+    _cross_add(v[:, :r], w[:, :r], out=ud[:, :r])
+    _cross(omega[:, :r], w[:, :r], out=wd[:, :r])
+    wd[:, r:] = 0.0
     Sd[6:] = w
 
     # Body inertias in the root frame, stored with their motion in Q (21, n, B) as
@@ -449,24 +455,28 @@ def _chunk(
     mc = cc.composite_mass[:, None]
 
     # Fⱼ = Icⱼ Ṡⱼ + Bcⱼ Sⱼ, Gⱼ = Bcⱼᵀ Sⱼ (angular part; linear part 0), Pⱼ = Icⱼ Sⱼ.
-    half_Jd_w = _sym_matvec(Jd, w, out=work["half_Jd_w"])
+    # Their terms in w on the joints before cc.turning only (w = 0 beyond).
+    wr, wdr, mr, mdr = w[:, :r], wd[:, :r], moment[:, :r], moment_d[:, :r]
+    half_Jd_w = _sym_matvec(Jd[:, :r], wr, out=work["half_Jd_w"][:, :r])
     half_Jd_w *= 0.5
-    half_w_tau = _cross(w, tau, out=work["half_w_tau"])
+    half_w_tau = _cross(wr, tau[:, :r], out=work["half_w_tau"][:, :r])
     half_w_tau *= 0.5
     F = work["F"]
     np.multiply(mc, ud, out=F[:3])
-    _cross_add(wd, moment, out=F[:3])
-    _cross_add(w, moment_d, out=F[:3])
-    np.add(half_Jd_w, half_w_tau, out=F[3:])
-    _cross_add(moment, ud, out=F[3:])
-    _sym_matvec_add(J, wd, out=F[3:])
+    _cross_add(wdr, mr, out=F[:3, :r])
+    _cross_add(wr, mdr, out=F[:3, :r])
+    _cross(moment, ud, out=F[3:])
+    F[3:, :r] += half_Jd_w
+    F[3:, :r] += half_w_tau
+    _sym_matvec_add(J[:, :r], wdr, out=F[3:, :r])
     PG = work["PG"]
     np.multiply(mc, u, out=PG[:3])
-    _cross_add(w, moment, out=PG[:3])
-    _sym_matvec(J, w, out=PG[3:6])
-    _cross_add(moment, u, out=PG[3:6])
-    np.subtract(half_Jd_w, half_w_tau, out=PG[6:])
-    _cross_add(moment_d, u, out=PG[6:])
+    _cross_add(wr, mr, out=PG[:3, :r])
+    _cross(moment, u, out=PG[3:6])
+    _sym_matvec_add(J[:, :r], wr, out=PG[3:6, :r])
+    _cross(moment_d, u, out=PG[6:])
+    PG[6:, :r] += half_Jd_w
+    PG[6:, :r] -= half_w_tau
 
     # Pairs, i carrying j: C_ij = Sᵢ·Fⱼ and C_ji = (Pⱼ, Gⱼ)·(Ṡᵢ, wᵢ); zero between branches.
     # As B products of (n × k)(k × n) matrices, which leave the samples first.
