@@ -67,7 +67,9 @@ operation's call, short enough to stay in cache (measured: the Panda, n = 9, is 
 @dataclass(frozen=True)
 class CoriolisConstants:
     """Per-joint constants in the aligned joint frames C'ᵢ (Cᵢ turned so that the axis is z):
-    ``R_home`` (n, 3, 3), ``p_home`` (n, 3) the pose of C'ᵢ in C'_λ(i) at θ = 0; ``mass``
+    ``R_home`` (n, 3, 3), ``p_home`` (n, 3) the pose of C'ᵢ in C'_λ(i) at θ = 0 (``home``
+    (n, 4, 3): R_homeᵀ over p_home); ``inertia_moment`` (n, 4, 3): inertia_com over moment;
+    ``mass``
     (n,), ``moment`` (n, 3) first moment m r, ``inertia_com`` (n, 3, 3) rotational inertia
     about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless
     body); ``revolute`` (n,), ``prismatic`` the indices of the prismatic joints, ``turning``
@@ -79,6 +81,8 @@ class CoriolisConstants:
 
     R_home: Array
     p_home: Array
+    home: Array
+    inertia_moment: Array
     mass: Array
     moment: Array
     inertia_com: Array
@@ -149,6 +153,8 @@ def constants(model: Model) -> CoriolisConstants:
     result = CoriolisConstants(
         R_home,
         p_home,
+        np.concatenate([np.swapaxes(R_home, 1, 2), p_home[:, None, :]], axis=1),
+        np.concatenate([inertia, moment[:, None, :]], axis=1),
         mass,
         moment,
         inertia,
@@ -239,18 +245,17 @@ def _keep_working_arrays(cc: CoriolisConstants, W: int, work: dict[str, Array]) 
 SYM = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 ENTRY = ((0, 3, 4), (3, 1, 5), (4, 5, 2))
 
-# The arrays of one chunk, by name: joint-major ones for the pose recursion (Rj, pj and the
-# products d, T over joints, read after it through component-major views), component-major
+# The arrays of one chunk, by name: joint-major ones for the pose recursion (pose, and the
+# products TD over joints, read after it through component-major views), component-major
 # ones after it.
 _SHAPES = {
     "theta": ("n", "B"),
     "theta_d": ("n", "B"),
     "c": ("n", "B"),
     "s": ("n", "B"),
-    "Rj": ("n", 3, 3, "B"),
-    "pj": ("n", 3, "B"),
-    "d": ("n", 1, "3B"),
-    "T": ("n", 3, "3B"),
+    "pose": ("n", 4, 3, "B"),
+    "xy_s": (2, 3, "B"),
+    "TD": ("n", 4, 3, "B"),
     "S": (6, "n", "B"),
     "V": (6, "n", "B"),
     "Sd": (9, "n", "B"),
@@ -336,38 +341,38 @@ def _chunk(
     s = np.multiply(t, w, out=t)
     c *= w
     np.subtract(1.0, c, out=c)
-    Rj, pj = work["Rj"], work["pj"]  # Rj[i, k] = Rᵢ e_k
+    # A pose is stored as 4 rows of 3 components: the columns of the rotation, the position.
+    pose = work["pose"]
+    Rj, pj = pose[:, :3], pose[:, 3]  # Rj[i, k] = Rᵢ e_k
 
-    # Poses g_{0i} = g_{0λ} H exp(e_z θ): columns R_λ R_H, then the joint turns columns 0, 1.
+    # Poses g_{0i} = g_{0λ} H exp(e_z θ): columns R_λ R_H and position p_λ + R_λ p_H (one
+    # product), then the joint turns columns 0, 1 or slides along column 2.
     for i in range(n):
         par = cc.parent[i]
         if par < 0:
-            Rj[i] = cc.R_home[i].T[:, :, None]
-            pj[i] = cc.p_home[i][:, None]
+            pose[i] = cc.home[i][:, :, None]
         else:
-            # (R_λ R_H) e_k = Σ_m R_H[m, k] R_λ e_m
-            np.matmul(cc.R_home[i].T, Rj[par].reshape(3, 3 * B), out=Rj[i].reshape(3, 3 * B))
-            np.matmul(cc.p_home[i], Rj[par].reshape(3, 3 * B), out=pj[i].reshape(3 * B))
+            # (R_λ R_H) e_k = Σ_m R_H[m, k] R_λ e_m, R_λ p_H = Σ_m p_H[m] R_λ e_m
+            np.matmul(cc.home[i], Rj[par].reshape(3, 3 * B), out=pose[i].reshape(4, 3 * B))
             pj[i] += pj[par]
         if cc.revolute[i]:
-            x, y = Rj[i, 0], Rj[i, 1]
-            x_s = x * s[i]
-            x *= c[i]
-            x += y * s[i]
-            y *= c[i]
-            y -= x_s
+            # (x, y) <- (c x + s y, c y − s x)
+            xy = Rj[i, :2]
+            xy_s = np.multiply(xy, s[i], out=work["xy_s"])
+            xy *= c[i]
+            xy[0] += xy_s[1]
+            xy[1] -= xy_s[0]
         else:
             pj[i] += theta[i] * Rj[i, 2]
-    # R c' (the first moment about the joint origin) and T[l] = R J'_com e_l, as products
-    # over the joints, then every array component-major.
-    Rflat = Rj.reshape(n, 3, 3 * B)
-    np.matmul(cc.moment[:, None, :], Rflat, out=work["d"])
-    np.matmul(cc.inertia_com, Rflat, out=work["T"])
-    # (Strided views: each (joint, sample) row of a component is contiguous.)
+    # T[l] = R J'_com e_l and R c' (the first moment about the joint origin), as one product
+    # per joint.
+    TD = work["TD"]
+    np.matmul(cc.inertia_moment, Rj.reshape(n, 3, 3 * B), out=TD.reshape(n, 4, 3 * B))
+    # (Strided views, component-major: each (joint, sample) row of a component is contiguous.)
     R = Rj.transpose(1, 2, 0, 3)  # R[k, a] = (Rᵢ e_k)_a
-    T = work["T"].reshape(n, 3, 3, B).transpose(1, 2, 0, 3)
+    T = TD[:, :3].transpose(1, 2, 0, 3)
     p = pj.transpose(1, 0, 2)
-    d = work["d"].reshape(n, 3, B).transpose(1, 0, 2)
+    d = TD[:, 3].transpose(1, 0, 2)
     axis = R[2]
     m = cc.mass[:, None]
 
