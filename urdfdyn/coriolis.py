@@ -406,7 +406,7 @@ def _chunk(
     Sd[6:] = w
 
     # Body inertias in the root frame, stored with their motion in Q (21, n, B) as
-    # c (0:3), J (3:9), ċ (9:12), J̇ (12:18), τ (18:21).
+    # c (0:3), J (3:9), ċ (9:12), ½J̇ (12:18), τ (18:21).
     Q = work["Q"]
     # c = m p + R c' (first moment about the root origin)
     moment = Q[0:3]
@@ -437,22 +437,24 @@ def _chunk(
         for b in range(3):
             np.multiply(omega[a1], J[ENTRY[a2][b]], out=wJ[a, b])
             wJ[a, b] -= omega[a2] * J[ENTRY[a1][b]]
-    Jd = Q[12:18]
-    cv2 = moment[0] * v[0]
-    cv2 += moment[1] * v[1]
-    cv2 += moment[2] * v[2]
-    cv2 *= 2.0
+    # ½J̇ (J̇ enters only as ½J̇ w): off the diagonal ½((ω̂J)_ab + (ω̂J)_ba − v_a c_b − c_a v_b),
+    # on it (ω̂J)_aa + c_{a+1} v_{a+1} + c_{a+2} v_{a+2}.
+    half_Jd = Q[12:18]
+    cv = np.multiply(moment, v, out=work["a3"])  # cv[k] = c_k v_k
     for row, (a, b) in enumerate(SYM):
-        np.add(wJ[a, b], wJ[b, a], out=Jd[row])
-        Jd[row] -= v[a] * moment[b]
-        Jd[row] -= moment[a] * v[b]
         if a == b:
-            Jd[row] += cv2
+            np.add(wJ[a, a], cv[(a + 1) % 3], out=half_Jd[row])
+            half_Jd[row] += cv[(a + 2) % 3]
+        else:
+            np.add(wJ[a, b], wJ[b, a], out=half_Jd[row])
+            half_Jd[row] -= v[a] * moment[b]
+            half_Jd[row] -= moment[a] * v[b]
+            half_Jd[row] *= 0.5
     tau = Q[18:21]
     _cross(moment, v, out=tau)
     _sym_matvec_add(J, omega, out=tau)
 
-    # Composites from the leaves inward: (c, J, ċ, J̇, τ) summed over each subtree.
+    # Composites from the leaves inward: (c, J, ċ, ½J̇, τ) summed over each subtree.
     for i in reversed(range(n)):
         par = cc.parent[i]
         if par >= 0:
@@ -462,8 +464,7 @@ def _chunk(
     # Fⱼ = Icⱼ Ṡⱼ + Bcⱼ Sⱼ, Gⱼ = Bcⱼᵀ Sⱼ (angular part; linear part 0), Pⱼ = Icⱼ Sⱼ.
     # Their terms in w on the joints before cc.turning only (w = 0 beyond).
     wr, wdr, mr, mdr = w[:, :r], wd[:, :r], moment[:, :r], moment_d[:, :r]
-    half_Jd_w = _sym_matvec(Jd[:, :r], wr, out=work["half_Jd_w"][:, :r])
-    half_Jd_w *= 0.5
+    half_Jd_w = _sym_matvec(half_Jd[:, :r], wr, out=work["half_Jd_w"][:, :r])
     half_w_tau = _cross(wr, tau[:, :r], out=work["half_w_tau"][:, :r])
     half_w_tau *= 0.5
     F = work["F"]
