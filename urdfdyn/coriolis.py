@@ -231,7 +231,10 @@ def _take_working_arrays(cc: CoriolisConstants, W: int) -> dict[str, Array]:
     _WORKING.arrays = None
     if entry is not None and entry[0] is cc and entry[1] == W:
         return entry[2]
-    return _scratch(len(cc.parent), W)
+    work = _scratch(len(cc.parent), W)
+    for name in ("mass", "inverse_mass", "composite_mass"):
+        work[name][...] = getattr(cc, name)[:, None]
+    return work
 
 
 def _keep_working_arrays(cc: CoriolisConstants, W: int, work: dict[str, Array]) -> None:
@@ -264,6 +267,12 @@ _SHAPES = {
     "F": (6, "n", "B"),
     "PG": (9, "n", "B"),
     "a3": (3, "n", "B"),
+    "R": (3, 3, "n", "B"),
+    "p": (3, "n", "B"),
+    "d": (3, "n", "B"),
+    "mass": ("n", "B"),
+    "inverse_mass": ("n", "B"),
+    "composite_mass": ("n", "B"),
     "half_Jd_w": (3, "n", "B"),
     "half_w_tau": (3, "n", "B"),
     "C": ("B", "n", "n"),
@@ -368,13 +377,15 @@ def _chunk(
     # per joint.
     TD = work["TD"]
     np.matmul(cc.inertia_moment, Rj.reshape(n, 3, 3 * B), out=TD.reshape(n, 4, 3 * B))
-    # (Strided views, component-major: each (joint, sample) row of a component is contiguous.)
-    R = Rj.transpose(1, 2, 0, 3)  # R[k, a] = (Rᵢ e_k)_a
-    T = TD[:, :3].transpose(1, 2, 0, 3)
-    p = pj.transpose(1, 0, 2)
-    d = TD[:, 3].transpose(1, 0, 2)
+    # Then component-major copies (numpy's elementwise operations on strided or broadcast
+    # rows cost about twice as much as on contiguous ones).
+    R, p, d = work["R"], work["p"], work["d"]  # R[k, a] = (Rᵢ e_k)_a
+    np.copyto(R, Rj.transpose(1, 2, 0, 3))
+    T = TD[:, :3].transpose(1, 2, 0, 3)  # read once, by einsum: a strided view
+    np.copyto(p, pj.transpose(1, 0, 2))
+    np.copyto(d, TD[:, 3].transpose(1, 0, 2))
     axis = R[2]
-    m = cc.mass[:, None]
+    m = work["mass"]  # (n, B) rows of constants, like the two below
 
     # Joint twists Sᵢ = (u, w): revolute (p × a, a), prismatic (a, 0).
     S = work["S"]
@@ -414,14 +425,11 @@ def _chunk(
     moment += d
     # J = R J'_com Rᵀ + (|c|² I − c cᵀ)/m.
     J = Q[3:9]
-    com = np.multiply(moment, cc.inverse_mass[:, None], out=work["a3"])
-    cc2 = com[0] * moment[0]
-    cc2 += com[1] * moment[1]
-    cc2 += com[2] * moment[2]
+    com = np.multiply(moment, work["inverse_mass"], out=work["a3"])
+    cc2 = np.einsum("knb,knb->nb", com, moment)
     for row, (a, b) in enumerate(SYM):
-        np.multiply(T[0, a], R[0, b], out=J[row])
-        J[row] += T[1, a] * R[1, b]
-        J[row] += T[2, a] * R[2, b]
+        # (R J'_com Rᵀ)_ab = Σ_k (R J'_com)_ak R_bk
+        np.einsum("knb,knb->nb", T[:, a], R[:, b], out=J[row])
         J[row] -= com[a] * moment[b]
         if a == b:
             J[row] += cc2
@@ -459,7 +467,7 @@ def _chunk(
         par = cc.parent[i]
         if par >= 0:
             Q[:, par] += Q[:, i]
-    mc = cc.composite_mass[:, None]
+    mc = work["composite_mass"]
 
     # Fⱼ = Icⱼ Ṡⱼ + Bcⱼ Sⱼ, Gⱼ = Bcⱼᵀ Sⱼ (angular part; linear part 0), Pⱼ = Icⱼ Sⱼ.
     # Their terms in w on the joints before cc.turning only (w = 0 beyond).
