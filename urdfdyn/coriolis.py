@@ -97,6 +97,10 @@ class CoriolisConstants:
     primary_first: bool
     mimic: tuple[tuple[int, int, float], ...]
     turning: int
+    leaf_mimic: bool
+    merged_joints: tuple[int, ...]
+    merged_lower_index: NDArray[np.int64]
+    merged_unrelated_index: NDArray[np.int64]
 
 
 _CONSTANTS: WeakKeyDictionary[Model, CoriolisConstants] = WeakKeyDictionary()
@@ -150,6 +154,17 @@ def constants(model: Model) -> CoriolisConstants:
         (int(j), int(primary[coordinate[j]]), float(model.joint_multiplier[j]))
         for j in np.flatnonzero(~own)
     )
+    # Every coupled mimic joint a leaf beside its coordinate's joint (itself a leaf, the
+    # coordinates' joints first with multiplier 1): the pairs are taken on the merged joints.
+    parent = model.joint_parent
+    leaf = ~np.any(carries & ~np.eye(n, dtype=bool), axis=1)
+    leaf_mimic = (
+        bool(mimic)
+        and np.array_equal(primary, np.arange(model.nq))
+        and bool(np.all(model.joint_multiplier[primary] == 1.0))
+        and all(leaf[j] and leaf[a] and parent[j] == parent[a] for j, a, _ in mimic)
+    )
+    carries_q = carries[: model.nq, : model.nq]
     result = CoriolisConstants(
         R_home,
         p_home,
@@ -169,6 +184,10 @@ def constants(model: Model) -> CoriolisConstants:
         bool(np.array_equal(primary, np.arange(model.nq))),
         mimic,
         int(np.flatnonzero(revolute)[-1]) + 1 if revolute.any() else 0,
+        leaf_mimic,
+        tuple(sorted({a for _, a, _ in mimic})),
+        np.flatnonzero((carries_q & ~np.eye(model.nq, dtype=bool)).T),
+        np.flatnonzero(~(carries_q | carries_q.T)),
     )
     _CONSTANTS[model] = result
     return result
@@ -196,17 +215,23 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
             if b < W:
                 theta[:, b:] = 0.0
                 theta_d[:, b:] = 0.0
-            C_theta = _chunk(cc, theta, theta_d, work, work["C"])  # (W, n, n)
-            # Sᵀ C_θ S: each mimic joint's row, then column, added (× multiplier) to its
-            # coordinate's; then the coordinates' rows and columns.
-            for j, a, multiplier in cc.mimic:
-                C_theta[:, a] += multiplier * C_theta[:, j]
-            for j, a, multiplier in cc.mimic:
-                C_theta[:, :, a] += multiplier * C_theta[:, :, j]
-            if cc.primary_first:
-                C[rows] = C_theta[:b, :nq, :nq]
+            _chunk(cc, theta, theta_d, work)
+            if cc.mimic and not cc.leaf_mimic:
+                # Sᵀ C_θ S: each mimic joint's row, then column, added (× multiplier) to its
+                # coordinate's; then the coordinates' rows and columns.
+                C_theta = _pairs(cc, work, b, cc.lower_index, cc.unrelated_index, work["C"][:b])
+                for j, a, multiplier in cc.mimic:
+                    C_theta[:, a] += multiplier * C_theta[:, j]
+                for j, a, multiplier in cc.mimic:
+                    C_theta[:, :, a] += multiplier * C_theta[:, :, j]
+                if cc.primary_first:
+                    C[rows] = C_theta[:, :nq, :nq]
+                else:
+                    C[rows] = C_theta[:, cc.primary][:, :, cc.primary]
+            elif cc.mimic:
+                _leaf_mimic_pairs(cc, work, b, C[rows])
             else:
-                C[rows] = C_theta[:b][:, cc.primary][:, :, cc.primary]
+                _pairs(cc, work, b, cc.lower_index, cc.unrelated_index, C[rows])
     finally:
         _keep_working_arrays(cc, W, work)
     return C
@@ -267,6 +292,7 @@ _SHAPES = {
     "F": (6, "n", "B"),
     "PG": (9, "n", "B"),
     "a3": (3, "n", "B"),
+    "diagonal": ("n", "B"),
     "R": (3, 3, "n", "B"),
     "p": (3, "n", "B"),
     "d": (3, "n", "B"),
@@ -331,11 +357,9 @@ def _sym_matvec_add(J: Array, w: Array, out: Array) -> Array:
     return out
 
 
-def _chunk(
-    cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, Array], out: Array
-) -> Array:
-    """C_θ (B, n, n) for theta, theta_d (n, B), written to ``out``; ``work`` holds the
-    intermediate arrays (see :func:`_scratch`). The
+def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, Array]) -> None:
+    """Sᵢ, Ṡᵢ and Fⱼ, Pⱼ, Gⱼ (work["S"], ["Sd"], ["F"], ["PG"]) for theta, theta_d (n, B);
+    ``work`` holds the intermediate arrays (see :func:`_scratch`). The
     pose recursion runs joint by joint on (joint, component, sample) arrays; everything after
     it on (component, joint, sample) arrays, one contiguous row per component. A rotation is
     stored by its columns."""
@@ -492,13 +516,56 @@ def _chunk(
     PG[6:, :r] += half_Jd_w
     PG[6:, :r] -= half_w_tau
 
-    # Pairs, i carrying j: C_ij = Sᵢ·Fⱼ and C_ji = (Pⱼ, Gⱼ)·(Ṡᵢ, wᵢ); zero between branches.
-    # As B products of (n × k)(k × n) matrices, which leave the samples first.
+
+
+def _pairs(
+    cc: CoriolisConstants,
+    work: dict[str, Array],
+    b: int,
+    lower_index: NDArray[np.int64],
+    unrelated_index: NDArray[np.int64],
+    out: Array,
+    k: int | None = None,
+) -> Array:
+    """The pairs of the first b samples of a chunk (:func:`_chunk` done) into ``out`` (b, k, k),
+    over the first k joints (all by default), entries by flat index (k × k): i carrying j:
+    C_ij = Sᵢ·Fⱼ and C_ji = (Pⱼ, Gⱼ)·(Ṡᵢ, wᵢ) (``lower_index``: (j, i)); zero between
+    branches (``unrelated_index``)."""
+    k = len(cc.parent) if k is None else k
+    S, F, Sd, PG = (work[name][:, :k, :b] for name in ("S", "F", "Sd", "PG"))
+    # As b products of (k × 6)(6 × k) and (k × 9)(9 × k) matrices, which leave the samples
+    # first.
     C = np.matmul(S.transpose(2, 1, 0), F.transpose(2, 0, 1), out=out)
-    lower = np.matmul(PG.transpose(2, 1, 0), Sd.transpose(2, 0, 1), out=work["lower"])
+    lower = work["lower"].reshape(-1)[: b * k * k].reshape(b, k, k)
+    np.matmul(PG.transpose(2, 1, 0), Sd.transpose(2, 0, 1), out=lower)
     # Entries taken from the lower products, then zeros between branches, by flat index.
-    C_flat = C.reshape(B, n * n)
-    C_flat[:, cc.lower_index] = lower.reshape(B, n * n)[:, cc.lower_index]
-    if cc.unrelated_index.size:
-        C_flat[:, cc.unrelated_index] = 0.0
+    C_flat = C.reshape(b, k * k)
+    C_flat[:, lower_index] = lower.reshape(b, k * k)[:, lower_index]
+    if unrelated_index.size:
+        C_flat[:, unrelated_index] = 0.0
+    return C
+
+
+def _leaf_mimic_pairs(cc: CoriolisConstants, work: dict[str, Array], b: int, out: Array) -> Array:
+    """C_q (b, nq, nq) straight from the pairs when every coupled mimic joint is a leaf beside
+    its coordinate's joint (the coordinates' joints first): C_q = Sᵀ C_θ S merges columns j
+    into a, and for x carrying both, C_xa + m C_xj = Sₓ·(F_a + m F_j) and
+    C_ax + m C_jx = (P_a + m P_j, G_a + m G_j)·(Ṡₓ, wₓ); the diagonal entry (a, a) is
+    C_aa + m² C_jj (a and j are unrelated)."""
+    nq = len(cc.primary)
+    S, F, PG = work["S"], work["F"], work["PG"]
+    # C_aa + Σ m² C_jj over the joints j merged into a, before the merge.
+    diagonal = work["diagonal"][: len(cc.merged_joints), :b]
+    for row, a in enumerate(cc.merged_joints):
+        np.einsum("kb,kb->b", S[:, a, :b], F[:, a, :b], out=diagonal[row])
+    for j, a, multiplier in cc.mimic:
+        row = cc.merged_joints.index(a)
+        diagonal[row] += multiplier**2 * np.einsum("kb,kb->b", S[:, j, :b], F[:, j, :b])
+    # Fₐ + m Fⱼ and (Pₐ + m Pⱼ, Gₐ + m Gⱼ).
+    for j, a, multiplier in cc.mimic:
+        F[:, a] += multiplier * F[:, j]
+        PG[:, a] += multiplier * PG[:, j]
+    C = _pairs(cc, work, b, cc.merged_lower_index, cc.merged_unrelated_index, out, nq)
+    for row, a in enumerate(cc.merged_joints):
+        C[:, a, a] = diagonal[row]
     return C
