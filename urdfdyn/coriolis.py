@@ -517,7 +517,6 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     PG[6:, :r] -= half_w_tau
 
 
-
 def _pairs(
     cc: CoriolisConstants,
     work: dict[str, Array],
