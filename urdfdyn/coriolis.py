@@ -29,17 +29,27 @@ J̇ = ω̂ J − J ω̂ + 2 (c·v) I₃ − v cᵀ − c vᵀ. For a twist s = (
 
 with (u, w) = Sⱼ, (u', w') = Ṡⱼ, τ the angular part of hcⱼ and (m, c, J, ċ, J̇) composite.
 
+Coupled mimic joints map to coordinates by C_q = Kᵀ C_θ K (K the coordinate matrix). When
+every mimic joint j is a leaf beside its coordinate's joint a (a leaf too, as the Panda's
+fingers), the merge is done on the vectors instead: for x carrying both,
+C_xa + m C_xj = Sₓ · (Fₐ + m Fⱼ) and C_ax + m C_jx = Ṡₓ · (Pₐ + m Pⱼ) + Sₓ · (Gₐ + m Gⱼ), and
+C_aa + m² C_jj on the diagonal (a and j are unrelated), so the pairs are taken over nq joints.
+
 Arrangement for throughput (as in :mod:`urdfdyn.fast`):
 
 1. joint frames turned so that every axis is z: the joint motion turns two columns of the
-   root rotation in the pose recursion, the only step that runs joint by joint besides the
-   sums over parents;
-2. everything else on (component, joint, sample) arrays, one contiguous row per component,
-   so that each formula above is a few vector operations over all joints and samples;
-3. the pair products as B small (n × k)(k × n) matrix products, which leave the result
-   samples-first;
-4. chunks of ``CHUNK_ROWS // n`` samples whose arrays are allocated once per call and
-   reused.
+   root rotation in the pose recursion (cos θ, sin θ from tan(θ/2): numpy vectorizes tan,
+   not cos and sin), the only step that runs joint by joint besides the sums over parents;
+   the constant parts R_H, p_H and R J'_com, R c' are one matrix product per joint;
+2. everything else on (component, joint, sample) arrays, one contiguous row per component
+   (numpy's operations on strided or broadcast rows cost about twice as much), so that each
+   formula above is a few vector operations over all joints and samples; the terms in w
+   only over the joints up to the last revolute one (w = 0 for a prismatic joint);
+3. the pair products as B small (k × 6)(6 × k) and (k × 9)(9 × k) matrix products, which
+   leave the result samples-first;
+4. chunks of equal width, a multiple of ``WIDTH`` samples, near ``CHUNK_ROWS // n``, whose
+   arrays are kept from chunk to chunk and for the next call in the thread (fresh pages
+   cost a fault each).
 """
 
 from __future__ import annotations
