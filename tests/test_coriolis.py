@@ -8,6 +8,7 @@ Errors are max |ours − ref| / max(1, max |ref|).
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from pathlib import Path
 
@@ -162,3 +163,27 @@ def test_identities(erd_dir, urdf):
     Cqd = np.einsum("...ij,...j->...i", C, qd)
     err = _rel(Cqd, bias - dynamics.inverse_dynamics(model, q, zero, zero, gravity=ZERO_G))
     assert err <= TOL, f"{model.name}: C q̇ vs ID(q, q̇, 0) − ID(q, 0, 0): {err:.2e}"
+
+
+def test_leaf_mimic_merge_equals_row_and_column_merge(panda, monkeypatch):
+    # The Panda's mimic finger is a leaf beside its coordinate's joint: its Coriolis matrix
+    # merges F, P, G before the pairs; the general path merges the rows and columns of C_θ.
+    cc = coriolis.constants(panda)
+    assert cc.leaf_mimic, "the Panda's fingers take the leaf-mimic path"
+    q, qd, _ = random_states(panda, 11, seed=12)
+    merged = lagrangian.coriolis_matrix(panda, q, qd)
+    monkeypatch.setitem(coriolis._CONSTANTS, panda, dataclasses.replace(cc, leaf_mimic=False))
+    general = lagrangian.coriolis_matrix(panda, q, qd)
+    err = _rel(merged, general)
+    assert err <= 1e-14, f"Coriolis matrix, leaf-mimic vs general merge: {err:.2e}"
+    assert _rel(general, _reference(panda, q, qd)) <= TOL, "Coriolis matrix, general merge"
+
+
+def test_result_independent_of_batch(panda):
+    # Chunks are padded to a multiple of coriolis.WIDTH: a sample's C does not depend on the
+    # batch around it.
+    q, qd, _ = random_states(panda, 13, seed=14)
+    whole = lagrangian.coriolis_matrix(panda, q, qd)
+    for k in (0, 5, 12):
+        single = lagrangian.coriolis_matrix(panda, q[k : k + 1], qd[k : k + 1])
+        assert np.array_equal(single[0], whole[k]), f"Coriolis matrix of sample {k} alone"
