@@ -47,7 +47,8 @@ Arrangement for throughput (as in :mod:`urdfdyn.fast`):
    only over the joints up to the last revolute one (w = 0 for a prismatic joint);
 3. the pair products as B small (k × 6)(6 × k) and (k × 9)(9 × k) matrix products, which
    leave the result samples-first;
-4. chunks of equal width, a multiple of ``WIDTH`` samples, near ``CHUNK_ROWS // n``, whose
+4. chunks of equal width, a multiple of ``WIDTH`` samples, near ``CHUNK_ROWS // n`` (or fewer,
+   to keep the working arrays within ``CHUNK_BYTES``), whose
    arrays are kept from chunk to chunk and for the next call in the thread (fresh pages
    cost a fault each).
 """
@@ -67,11 +68,15 @@ from .spatial import adjoint, pose
 
 Array = NDArray[np.float64]
 
-CHUNK_ROWS = 7168
-"""Joint-samples per chunk: a chunk holds ``CHUNK_ROWS // n`` samples, so that each component
-row has about this many entries whatever the robot; long enough to amortize each vector
-operation's call, short enough to stay in cache (measured: the Panda, n = 9, is fastest at
-512 to 1000 samples per chunk, Talos reduced, n = 32, at 128 to 216)."""
+CHUNK_ROWS = 12000
+"""Joint-samples per chunk: a chunk holds at most ``CHUNK_ROWS // n`` samples, so that each
+component row has about this many entries whatever the robot; long enough to amortize each
+vector operation's call (measured: the Panda, n = 9, is faster at 1000 to 1300 samples than
+at 800)."""
+
+CHUNK_BYTES = 10 * 2**20
+"""... and at most this many bytes of working arrays, so that larger trees take shorter
+chunks (measured: Talos reduced, n = 32, is fastest near 220 samples: 10 MiB)."""
 
 
 @dataclass(frozen=True)
@@ -211,7 +216,8 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
     C = np.empty((N, nq, nq))
     # Chunks of equal working width W, a multiple of WIDTH (θ = θ̇ = 0 beyond the samples):
     # a sample's products then do not depend on where it sits in the batch.
-    n_chunks = -(-N // max(1, CHUNK_ROWS // max(n, 1)))
+    per_chunk = min(CHUNK_ROWS // max(n, 1), CHUNK_BYTES // (8 * _doubles_per_sample(n)))
+    n_chunks = -(-N // max(1, per_chunk))
     chunk = max(1, -(-N // max(n_chunks, 1)))
     W = -(-chunk // WIDTH) * WIDTH
     work = _take_working_arrays(cc, W)
@@ -314,6 +320,12 @@ _SHAPES = {
     "C": ("B", "n", "n"),
     "lower": ("B", "n", "n"),
 }
+
+
+def _doubles_per_sample(n: int) -> int:
+    """The size of the working arrays per sample of a chunk (:func:`_scratch`), in doubles."""
+    size = {"n": n, "B": 1, "3B": 3}
+    return sum(int(np.prod([size.get(x, x) for x in shape])) for shape in _SHAPES.values())
 
 
 def _scratch(n: int, B: int) -> dict[str, Array]:
