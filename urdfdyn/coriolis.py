@@ -92,7 +92,12 @@ class CoriolisConstants:
     ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,); ``lower_index`` the flat
     indices of the entries (i, j) of an n × n matrix where j strictly carries i
     (:func:`~urdfdyn.kinematics.ancestry`), ``unrelated_index`` those where neither carries
-    the other."""
+    the other; ``primary`` (nq,) the joint of each coordinate (``primary_first``: 0..nq−1),
+    ``mimic`` (joint, its coordinate's joint, multiplier) of every coupled mimic joint;
+    ``leaf_mimic``: every mimic joint a leaf beside its coordinate's joint (a leaf too), the
+    coordinates' joints first with multiplier 1, so the pairs are taken on the merged joints
+    ``merged_joints`` with the flat indices ``merged_lower_index``, ``merged_unrelated_index``
+    of an nq × nq matrix."""
 
     R_home: Array
     p_home: Array
