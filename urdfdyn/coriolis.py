@@ -29,21 +29,33 @@ J̇ = ω̂ J − J ω̂ + 2 (c·v) I₃ − v cᵀ − c vᵀ. For a twist s = (
 
 with (u, w) = Sⱼ, (u', w') = Ṡⱼ, τ the angular part of hcⱼ and (m, c, J, ċ, J̇) composite.
 
+Coupled mimic joints map to coordinates by C_q = Kᵀ C_θ K (K the coordinate matrix). When
+every mimic joint j is a leaf beside its coordinate's joint a (a leaf too, as the Panda's
+fingers), the merge is done on the vectors instead: for x carrying both,
+C_xa + m C_xj = Sₓ · (Fₐ + m Fⱼ) and C_ax + m C_jx = Ṡₓ · (Pₐ + m Pⱼ) + Sₓ · (Gₐ + m Gⱼ), and
+C_aa + m² C_jj on the diagonal (a and j are unrelated), so the pairs are taken over nq joints.
+
 Arrangement for throughput (as in :mod:`urdfdyn.fast`):
 
 1. joint frames turned so that every axis is z: the joint motion turns two columns of the
-   root rotation in the pose recursion, the only step that runs joint by joint besides the
-   sums over parents;
-2. everything else on (component, joint, sample) arrays, one contiguous row per component,
-   so that each formula above is a few vector operations over all joints and samples;
-3. the pair products as B small (n × k)(k × n) matrix products, which leave the result
-   samples-first;
-4. chunks of ``CHUNK_ROWS // n`` samples whose arrays are allocated once per call and
-   reused.
+   root rotation in the pose recursion (cos θ, sin θ from tan(θ/2): numpy vectorizes tan,
+   not cos and sin), the only step that runs joint by joint besides the sums over parents;
+   the constant parts R_H, p_H and R J'_com, R c' are one matrix product per joint;
+2. everything else on (component, joint, sample) arrays, one contiguous row per component
+   (numpy's operations on strided or broadcast rows cost about twice as much), so that each
+   formula above is a few vector operations over all joints and samples; the terms in w
+   only over the joints up to the last revolute one (w = 0 for a prismatic joint);
+3. the pair products as B small (k × 6)(6 × k) and (k × 9)(9 × k) matrix products, which
+   leave the result samples-first;
+4. chunks of equal width, a multiple of ``WIDTH`` samples, near ``CHUNK_ROWS // n`` (or fewer,
+   to keep the working arrays within ``CHUNK_BYTES``), whose
+   arrays are kept from chunk to chunk and for the next call in the thread (fresh pages
+   cost a fault each).
 """
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from weakref import WeakKeyDictionary
 
@@ -56,27 +68,41 @@ from .spatial import adjoint, pose
 
 Array = NDArray[np.float64]
 
-CHUNK_ROWS = 7168
-"""Joint-samples per chunk: a chunk holds ``CHUNK_ROWS // n`` samples, so that each component
-row has about this many entries whatever the robot; long enough to amortize each vector
-operation's call, short enough to stay in cache (measured: the Panda, n = 9, is fastest at
-512 to 1000 samples per chunk, Talos reduced, n = 32, at 128 to 216)."""
+CHUNK_ROWS = 12000
+"""Joint-samples per chunk: a chunk holds at most ``CHUNK_ROWS // n`` samples, so that each
+component row has about this many entries whatever the robot; long enough to amortize each
+vector operation's call (measured: the Panda, n = 9, is faster at 1000 to 1300 samples than
+at 800)."""
+
+CHUNK_BYTES = 10 * 2**20
+"""... and at most this many bytes of working arrays, so that larger trees take shorter
+chunks (measured: Talos reduced, n = 32, is fastest near 220 samples: 10 MiB)."""
 
 
 @dataclass(frozen=True)
 class CoriolisConstants:
     """Per-joint constants in the aligned joint frames C'ᵢ (Cᵢ turned so that the axis is z):
-    ``R_home`` (n, 3, 3), ``p_home`` (n, 3) the pose of C'ᵢ in C'_λ(i) at θ = 0; ``mass``
+    ``R_home`` (n, 3, 3), ``p_home`` (n, 3) the pose of C'ᵢ in C'_λ(i) at θ = 0 (``home``
+    (n, 4, 3): R_homeᵀ over p_home); ``inertia_moment`` (n, 4, 3): inertia_com over moment;
+    ``mass``
     (n,), ``moment`` (n, 3) first moment m r, ``inertia_com`` (n, 3, 3) rotational inertia
     about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless
-    body); ``revolute`` (n,), ``prismatic`` the indices of the prismatic joints,
+    body); ``revolute`` (n,), ``prismatic`` the indices of the prismatic joints, ``turning``
+    one past the last revolute joint (the joints from it on have w = 0),
     ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,); ``lower_index`` the flat
     indices of the entries (i, j) of an n × n matrix where j strictly carries i
     (:func:`~urdfdyn.kinematics.ancestry`), ``unrelated_index`` those where neither carries
-    the other."""
+    the other; ``primary`` (nq,) the joint of each coordinate (``primary_first``: 0..nq−1),
+    ``mimic`` (joint, its coordinate's joint, multiplier) of every coupled mimic joint;
+    ``leaf_mimic``: every mimic joint a leaf beside its coordinate's joint (a leaf too), the
+    coordinates' joints first with multiplier 1, so the pairs are taken on the merged joints
+    ``merged_joints`` with the flat indices ``merged_lower_index``, ``merged_unrelated_index``
+    of an nq × nq matrix."""
 
     R_home: Array
     p_home: Array
+    home: Array
+    inertia_moment: Array
     mass: Array
     moment: Array
     inertia_com: Array
@@ -87,6 +113,14 @@ class CoriolisConstants:
     parent: NDArray[np.int64]
     lower_index: NDArray[np.int64]
     unrelated_index: NDArray[np.int64]
+    primary: NDArray[np.int64]
+    primary_first: bool
+    mimic: tuple[tuple[int, int, float], ...]
+    turning: int
+    leaf_mimic: bool
+    merged_joints: tuple[int, ...]
+    merged_lower_index: NDArray[np.int64]
+    merged_unrelated_index: NDArray[np.int64]
 
 
 _CONSTANTS: WeakKeyDictionary[Model, CoriolisConstants] = WeakKeyDictionary()
@@ -130,9 +164,32 @@ def constants(model: Model) -> CoriolisConstants:
     carries = ancestry(model)
     composite_mass = carries.astype(float) @ mass  # Σ over the subtree of each joint
     strict_below = (carries & ~np.eye(n, dtype=bool)).T
+    # The joint of each coordinate, and (joint, its coordinate's joint, multiplier) of every
+    # coupled mimic joint.
+    coordinate = model.joint_coordinate
+    own = np.array([j.coordinate >= 0 for j in model.joints], dtype=bool)
+    primary = np.flatnonzero(own)
+    assert np.array_equal(coordinate[primary], np.arange(model.nq))
+    mimic = tuple(
+        (int(j), int(primary[coordinate[j]]), float(model.joint_multiplier[j]))
+        for j in np.flatnonzero(~own)
+    )
+    # Every coupled mimic joint a leaf beside its coordinate's joint (itself a leaf, the
+    # coordinates' joints first with multiplier 1): the pairs are taken on the merged joints.
+    parent = model.joint_parent
+    leaf = ~np.any(carries & ~np.eye(n, dtype=bool), axis=1)
+    leaf_mimic = (
+        bool(mimic)
+        and np.array_equal(primary, np.arange(model.nq))
+        and bool(np.all(model.joint_multiplier[primary] == 1.0))
+        and all(leaf[j] and leaf[a] and parent[j] == parent[a] for j, a, _ in mimic)
+    )
+    carries_q = carries[: model.nq, : model.nq]
     result = CoriolisConstants(
         R_home,
         p_home,
+        np.concatenate([np.swapaxes(R_home, 1, 2), p_home[:, None, :]], axis=1),
+        np.concatenate([inertia, moment[:, None, :]], axis=1),
         mass,
         moment,
         inertia,
@@ -143,6 +200,14 @@ def constants(model: Model) -> CoriolisConstants:
         model.joint_parent,
         np.flatnonzero(strict_below),
         np.flatnonzero(~(carries | carries.T)),
+        primary,
+        bool(np.array_equal(primary, np.arange(model.nq))),
+        mimic,
+        int(np.flatnonzero(revolute)[-1]) + 1 if revolute.any() else 0,
+        leaf_mimic,
+        tuple(sorted({a for _, a, _ in mimic})),
+        np.flatnonzero((carries_q & ~np.eye(model.nq, dtype=bool)).T),
+        np.flatnonzero(~(carries_q | carries_q.T)),
     )
     _CONSTANTS[model] = result
     return result
@@ -153,26 +218,75 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
     :attr:`~urdfdyn.model.Model.coordinate_matrix`."""
     N, n, nq = q.shape[0], model.n_joints, model.nq
     cc = constants(model)
-    coupling = model.coordinate_matrix
-    coupled = coupling.shape != (n, n) or not np.array_equal(coupling, np.eye(n))
     C = np.empty((N, nq, nq))
-    scratch: dict[int, dict[str, Array]] = {}  # by chunk length
-    chunk = max(1, CHUNK_ROWS // max(n, 1))
-    for start in range(0, N, chunk):
-        rows = slice(start, min(start + chunk, N))
-        B = rows.stop - rows.start
-        if B not in scratch:
-            scratch[B] = _scratch(n, nq, B)
-        work = scratch[B]
-        theta = np.ascontiguousarray(model.joint_positions(q[rows]).T)
-        theta_d = np.ascontiguousarray(model.joint_rates(qd[rows]).T)
-        if coupled:
-            C_theta = _chunk(cc, theta, theta_d, work, work["C"])  # (B, n, n)
-            # Sᵀ C_θ S, as B small products
-            np.matmul(np.matmul(coupling.T, C_theta, out=work["left"]), coupling, out=C[rows])
-        else:
-            _chunk(cc, theta, theta_d, work, C[rows])
+    # Chunks of equal working width W, a multiple of WIDTH (θ = θ̇ = 0 beyond the samples):
+    # a sample's products then do not depend on where it sits in the batch.
+    per_chunk = min(CHUNK_ROWS // max(n, 1), CHUNK_BYTES // (8 * _doubles_per_sample(n)))
+    n_chunks = -(-N // max(1, per_chunk))
+    chunk = max(1, -(-N // max(n_chunks, 1)))
+    W = -(-chunk // WIDTH) * WIDTH
+    work = _take_working_arrays(cc, W)
+    try:
+        theta, theta_d = work["theta"], work["theta_d"]
+        for start in range(0, N, chunk):
+            rows = slice(start, min(start + chunk, N))
+            b = rows.stop - rows.start
+            theta[:, :b] = model.joint_positions(q[rows]).T
+            theta_d[:, :b] = model.joint_rates(qd[rows]).T
+            if b < W:
+                theta[:, b:] = 0.0
+                theta_d[:, b:] = 0.0
+            _chunk(cc, theta, theta_d, work)
+            if cc.mimic and not cc.leaf_mimic:
+                # Sᵀ C_θ S: each mimic joint's row, then column, added (× multiplier) to its
+                # coordinate's; then the coordinates' rows and columns.
+                C_theta = _pairs(cc, work, b, cc.lower_index, cc.unrelated_index, work["C"][:b])
+                for j, a, multiplier in cc.mimic:
+                    C_theta[:, a] += multiplier * C_theta[:, j]
+                for j, a, multiplier in cc.mimic:
+                    C_theta[:, :, a] += multiplier * C_theta[:, :, j]
+                if cc.primary_first:
+                    C[rows] = C_theta[:, :nq, :nq]
+                else:
+                    C[rows] = C_theta[:, cc.primary][:, :, cc.primary]
+            elif cc.mimic:
+                _leaf_mimic_pairs(cc, work, b, C[rows])
+            else:
+                _pairs(cc, work, b, cc.lower_index, cc.unrelated_index, C[rows])
+    finally:
+        _keep_working_arrays(cc, W, work)
     return C
+
+
+WIDTH = 8
+"""The working width of a chunk is a multiple of this many samples (OpenBLAS's kernels round
+differently in their tails)."""
+
+_WORKING = threading.local()
+"""Per thread, the working arrays of the last call: (constants, width, arrays). Fresh pages
+cost a fault each on first touch, so consecutive calls for a model reuse them."""
+
+WORKING_BYTES = 32 * 2**20
+"""Working arrays up to this size are kept for the next call in the thread."""
+
+
+def _take_working_arrays(cc: CoriolisConstants, W: int) -> dict[str, Array]:
+    """The kept working arrays for cc and width W, taken out (a nested call gets fresh ones),
+    or fresh ones."""
+    entry = getattr(_WORKING, "arrays", None)
+    _WORKING.arrays = None
+    if entry is not None and entry[0] is cc and entry[1] == W:
+        return entry[2]
+    work = _scratch(len(cc.parent), W)
+    for name in ("mass", "inverse_mass", "composite_mass"):
+        work[name][...] = getattr(cc, name)[:, None]
+    return work
+
+
+def _keep_working_arrays(cc: CoriolisConstants, W: int, work: dict[str, Array]) -> None:
+    """Keep the working arrays of this call for the next one in the thread (if small)."""
+    if work["C"].base.nbytes <= WORKING_BYTES:
+        _WORKING.arrays = (cc, W, work)
 
 
 # Symmetric 3×3 matrices are stored by the rows xx, yy, zz, xy, xz, yz; ENTRY[a][b] is the row
@@ -180,16 +294,17 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
 SYM = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 ENTRY = ((0, 3, 4), (3, 1, 5), (4, 5, 2))
 
-# The arrays of one chunk, by name: joint-major ones for the pose recursion (Rj, pj and the
-# products d, T over joints), component-major ones after it (Tc is T transposed).
+# The arrays of one chunk, by name: joint-major ones for the pose recursion (pose, and the
+# products TD over joints, read after it through component-major views), component-major
+# ones after it.
 _SHAPES = {
-    "Rj": ("n", 3, 3, "B"),
-    "pj": ("n", 3, "B"),
-    "d": ("n", 1, "3B"),
-    "T": ("n", 3, "3B"),
-    "R": (3, 3, "n", "B"),
-    "Tc": (3, 3, "n", "B"),
-    "p": (3, "n", "B"),
+    "theta": ("n", "B"),
+    "theta_d": ("n", "B"),
+    "c": ("n", "B"),
+    "s": ("n", "B"),
+    "pose": ("n", 4, 3, "B"),
+    "xy_s": (2, 3, "B"),
+    "TD": ("n", 4, 3, "B"),
     "S": (6, "n", "B"),
     "V": (6, "n", "B"),
     "Sd": (9, "n", "B"),
@@ -198,19 +313,30 @@ _SHAPES = {
     "F": (6, "n", "B"),
     "PG": (9, "n", "B"),
     "a3": (3, "n", "B"),
+    "diagonal": ("n", "B"),
+    "R": (3, 3, "n", "B"),
+    "p": (3, "n", "B"),
+    "d": (3, "n", "B"),
+    "mass": ("n", "B"),
+    "inverse_mass": ("n", "B"),
+    "composite_mass": ("n", "B"),
     "half_Jd_w": (3, "n", "B"),
     "half_w_tau": (3, "n", "B"),
     "C": ("B", "n", "n"),
     "lower": ("B", "n", "n"),
-    "left": ("B", "nq", "n"),
 }
 
 
-def _scratch(n: int, nq: int, B: int) -> dict[str, Array]:
-    """The arrays of one chunk, allocated once per call and reused from chunk to chunk, as
-    views of one block (fresh memory costs a page fault per page on first touch; one large
-    block freed at the end of a call is typically reused by the next call without faults)."""
-    size = {"n": n, "B": B, "3B": 3 * B, "nq": nq}
+def _doubles_per_sample(n: int) -> int:
+    """The size of the working arrays per sample of a chunk (:func:`_scratch`), in doubles."""
+    size = {"n": n, "B": 1, "3B": 3}
+    return sum(int(np.prod([size.get(x, x) for x in shape])) for shape in _SHAPES.values())
+
+
+def _scratch(n: int, B: int) -> dict[str, Array]:
+    """The arrays of one chunk of width B, as views of one block, reused from chunk to chunk
+    and kept for the next call in the thread (:func:`_keep_working_arrays`)."""
+    size = {"n": n, "B": B, "3B": 3 * B}
     shapes = {k: tuple(size.get(x, x) for x in shape) for k, shape in _SHAPES.items()}
     block = np.empty(sum(int(np.prod(shape)) for shape in shapes.values()))
     views, at = {}, 0
@@ -258,50 +384,59 @@ def _sym_matvec_add(J: Array, w: Array, out: Array) -> Array:
     return out
 
 
-def _chunk(
-    cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, Array], out: Array
-) -> Array:
-    """C_θ (B, n, n) for theta, theta_d (n, B), written to ``out``; ``work`` holds the
-    intermediate arrays (see :func:`_scratch`). The
+def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, Array]) -> None:
+    """Sᵢ, Ṡᵢ and Fⱼ, Pⱼ, Gⱼ (work["S"], ["Sd"], ["F"], ["PG"]) for theta, theta_d (n, B);
+    ``work`` holds the intermediate arrays (see :func:`_scratch`). The
     pose recursion runs joint by joint on (joint, component, sample) arrays; everything after
     it on (component, joint, sample) arrays, one contiguous row per component. A rotation is
     stored by its columns."""
     n, B = theta.shape
-    c, s = np.cos(theta), np.sin(theta)
-    Rj, pj = work["Rj"], work["pj"]  # Rj[i, k] = Rᵢ e_k
+    # cos θ, sin θ from t = tan(θ/2) (numpy vectorizes tan, not cos and sin): with
+    # w = 2 / (1 + t²), sin θ = t w and cos θ = 1 − t² w.
+    t = np.multiply(theta, 0.5, out=work["s"])
+    np.tan(t, out=t)
+    c = np.multiply(t, t, out=work["c"])
+    w = np.add(c, 1.0, out=work["a3"][0])
+    np.divide(2.0, w, out=w)
+    s = np.multiply(t, w, out=t)
+    c *= w
+    np.subtract(1.0, c, out=c)
+    # A pose is stored as 4 rows of 3 components: the columns of the rotation, the position.
+    pose = work["pose"]
+    Rj, pj = pose[:, :3], pose[:, 3]  # Rj[i, k] = Rᵢ e_k
 
-    # Poses g_{0i} = g_{0λ} H exp(e_z θ): columns R_λ R_H, then the joint turns columns 0, 1.
+    # Poses g_{0i} = g_{0λ} H exp(e_z θ): columns R_λ R_H and position p_λ + R_λ p_H (one
+    # product), then the joint turns columns 0, 1 or slides along column 2.
     for i in range(n):
         par = cc.parent[i]
         if par < 0:
-            Rj[i] = cc.R_home[i].T[:, :, None]
-            pj[i] = cc.p_home[i][:, None]
+            pose[i] = cc.home[i][:, :, None]
         else:
-            # (R_λ R_H) e_k = Σ_m R_H[m, k] R_λ e_m
-            np.matmul(cc.R_home[i].T, Rj[par].reshape(3, 3 * B), out=Rj[i].reshape(3, 3 * B))
-            np.matmul(cc.p_home[i], Rj[par].reshape(3, 3 * B), out=pj[i].reshape(3 * B))
+            # (R_λ R_H) e_k = Σ_m R_H[m, k] R_λ e_m, R_λ p_H = Σ_m p_H[m] R_λ e_m
+            np.matmul(cc.home[i], Rj[par].reshape(3, 3 * B), out=pose[i].reshape(4, 3 * B))
             pj[i] += pj[par]
         if cc.revolute[i]:
-            x, y = Rj[i, 0], Rj[i, 1]
-            x_s = x * s[i]
-            x *= c[i]
-            x += y * s[i]
-            y *= c[i]
-            y -= x_s
+            # (x, y) <- (c x + s y, c y − s x)
+            xy = Rj[i, :2]
+            xy_s = np.multiply(xy, s[i], out=work["xy_s"])
+            xy *= c[i]
+            xy[0] += xy_s[1]
+            xy[1] -= xy_s[0]
         else:
             pj[i] += theta[i] * Rj[i, 2]
-    # R c' (the first moment about the joint origin) and T[l] = R J'_com e_l, as products
-    # over the joints, then every array component-major.
-    Rflat = Rj.reshape(n, 3, 3 * B)
-    np.matmul(cc.moment[:, None, :], Rflat, out=work["d"])
-    np.matmul(cc.inertia_com, Rflat, out=work["T"])
-    R, T, p = work["R"], work["Tc"], work["p"]  # R[k, a] = (Rᵢ e_k)_a
+    # T[l] = R J'_com e_l and R c' (the first moment about the joint origin), as one product
+    # per joint.
+    TD = work["TD"]
+    np.matmul(cc.inertia_moment, Rj.reshape(n, 3, 3 * B), out=TD.reshape(n, 4, 3 * B))
+    # Then component-major copies (numpy's elementwise operations on strided or broadcast
+    # rows cost about twice as much as on contiguous ones).
+    R, p, d = work["R"], work["p"], work["d"]  # R[k, a] = (Rᵢ e_k)_a
     np.copyto(R, Rj.transpose(1, 2, 0, 3))
-    np.copyto(T, work["T"].reshape(n, 3, 3, B).transpose(1, 2, 0, 3))
+    T = TD[:, :3].transpose(1, 2, 0, 3)  # read once, by einsum: a strided view
     np.copyto(p, pj.transpose(1, 0, 2))
-    d = work["d"].reshape(n, 3, B).transpose(1, 0, 2)
+    np.copyto(d, TD[:, 3].transpose(1, 0, 2))
     axis = R[2]
-    m = cc.mass[:, None]
+    m = work["mass"]  # (n, B) rows of constants, like the two below
 
     # Joint twists Sᵢ = (u, w): revolute (p × a, a), prismatic (a, 0).
     S = work["S"]
@@ -324,13 +459,16 @@ def _chunk(
     # Ṡᵢ = [Vᵢ, Sᵢ] = (ω × u + v × w, ω × w); with wᵢ beside it for the pair products.
     Sd = work["Sd"]
     ud, wd = Sd[:3], Sd[3:6]
+    # (w = 0 for the prismatic joints from cc.turning on: their terms in w are left out.)
+    r = cc.turning
     _cross(omega, u, out=ud)
-    _cross_add(v, w, out=ud)
-    _cross(omega, w, out=wd)
+    _cross_add(v[:, :r], w[:, :r], out=ud[:, :r])
+    _cross(omega[:, :r], w[:, :r], out=wd[:, :r])
+    wd[:, r:] = 0.0
     Sd[6:] = w
 
     # Body inertias in the root frame, stored with their motion in Q (21, n, B) as
-    # c (0:3), J (3:9), ċ (9:12), J̇ (12:18), τ (18:21).
+    # c (0:3), J (3:9), ċ (9:12), ½J̇ (12:18), τ (18:21).
     Q = work["Q"]
     # c = m p + R c' (first moment about the root origin)
     moment = Q[0:3]
@@ -338,14 +476,11 @@ def _chunk(
     moment += d
     # J = R J'_com Rᵀ + (|c|² I − c cᵀ)/m.
     J = Q[3:9]
-    com = np.multiply(moment, cc.inverse_mass[:, None], out=work["a3"])
-    cc2 = com[0] * moment[0]
-    cc2 += com[1] * moment[1]
-    cc2 += com[2] * moment[2]
+    com = np.multiply(moment, work["inverse_mass"], out=work["a3"])
+    cc2 = np.einsum("knb,knb->nb", com, moment)
     for row, (a, b) in enumerate(SYM):
-        np.multiply(T[0, a], R[0, b], out=J[row])
-        J[row] += T[1, a] * R[1, b]
-        J[row] += T[2, a] * R[2, b]
+        # (R J'_com Rᵀ)_ab = Σ_k (R J'_com)_ak R_bk
+        np.einsum("knb,knb->nb", T[:, a], R[:, b], out=J[row])
         J[row] -= com[a] * moment[b]
         if a == b:
             J[row] += cc2
@@ -361,55 +496,102 @@ def _chunk(
         for b in range(3):
             np.multiply(omega[a1], J[ENTRY[a2][b]], out=wJ[a, b])
             wJ[a, b] -= omega[a2] * J[ENTRY[a1][b]]
-    Jd = Q[12:18]
-    cv2 = moment[0] * v[0]
-    cv2 += moment[1] * v[1]
-    cv2 += moment[2] * v[2]
-    cv2 *= 2.0
+    # ½J̇ (J̇ enters only as ½J̇ w): off the diagonal ½((ω̂J)_ab + (ω̂J)_ba − v_a c_b − c_a v_b),
+    # on it (ω̂J)_aa + c_{a+1} v_{a+1} + c_{a+2} v_{a+2}.
+    half_Jd = Q[12:18]
+    cv = np.multiply(moment, v, out=work["a3"])  # cv[k] = c_k v_k
     for row, (a, b) in enumerate(SYM):
-        np.add(wJ[a, b], wJ[b, a], out=Jd[row])
-        Jd[row] -= v[a] * moment[b]
-        Jd[row] -= moment[a] * v[b]
         if a == b:
-            Jd[row] += cv2
+            np.add(wJ[a, a], cv[(a + 1) % 3], out=half_Jd[row])
+            half_Jd[row] += cv[(a + 2) % 3]
+        else:
+            np.add(wJ[a, b], wJ[b, a], out=half_Jd[row])
+            half_Jd[row] -= v[a] * moment[b]
+            half_Jd[row] -= moment[a] * v[b]
+            half_Jd[row] *= 0.5
     tau = Q[18:21]
     _cross(moment, v, out=tau)
     _sym_matvec_add(J, omega, out=tau)
 
-    # Composites from the leaves inward: (c, J, ċ, J̇, τ) summed over each subtree.
+    # Composites from the leaves inward: (c, J, ċ, ½J̇, τ) summed over each subtree.
     for i in reversed(range(n)):
         par = cc.parent[i]
         if par >= 0:
             Q[:, par] += Q[:, i]
-    mc = cc.composite_mass[:, None]
+    mc = work["composite_mass"]
 
     # Fⱼ = Icⱼ Ṡⱼ + Bcⱼ Sⱼ, Gⱼ = Bcⱼᵀ Sⱼ (angular part; linear part 0), Pⱼ = Icⱼ Sⱼ.
-    half_Jd_w = _sym_matvec(Jd, w, out=work["half_Jd_w"])
-    half_Jd_w *= 0.5
-    half_w_tau = _cross(w, tau, out=work["half_w_tau"])
+    # Their terms in w on the joints before cc.turning only (w = 0 beyond).
+    wr, wdr, mr, mdr = w[:, :r], wd[:, :r], moment[:, :r], moment_d[:, :r]
+    half_Jd_w = _sym_matvec(half_Jd[:, :r], wr, out=work["half_Jd_w"][:, :r])
+    half_w_tau = _cross(wr, tau[:, :r], out=work["half_w_tau"][:, :r])
     half_w_tau *= 0.5
     F = work["F"]
     np.multiply(mc, ud, out=F[:3])
-    _cross_add(wd, moment, out=F[:3])
-    _cross_add(w, moment_d, out=F[:3])
-    np.add(half_Jd_w, half_w_tau, out=F[3:])
-    _cross_add(moment, ud, out=F[3:])
-    _sym_matvec_add(J, wd, out=F[3:])
+    _cross_add(wdr, mr, out=F[:3, :r])
+    _cross_add(wr, mdr, out=F[:3, :r])
+    _cross(moment, ud, out=F[3:])
+    F[3:, :r] += half_Jd_w
+    F[3:, :r] += half_w_tau
+    _sym_matvec_add(J[:, :r], wdr, out=F[3:, :r])
     PG = work["PG"]
     np.multiply(mc, u, out=PG[:3])
-    _cross_add(w, moment, out=PG[:3])
-    _sym_matvec(J, w, out=PG[3:6])
-    _cross_add(moment, u, out=PG[3:6])
-    np.subtract(half_Jd_w, half_w_tau, out=PG[6:])
-    _cross_add(moment_d, u, out=PG[6:])
+    _cross_add(wr, mr, out=PG[:3, :r])
+    _cross(moment, u, out=PG[3:6])
+    _sym_matvec_add(J[:, :r], wr, out=PG[3:6, :r])
+    _cross(moment_d, u, out=PG[6:])
+    PG[6:, :r] += half_Jd_w
+    PG[6:, :r] -= half_w_tau
 
-    # Pairs, i carrying j: C_ij = Sᵢ·Fⱼ and C_ji = (Pⱼ, Gⱼ)·(Ṡᵢ, wᵢ); zero between branches.
-    # As B products of (n × k)(k × n) matrices, which leave the samples first.
+
+def _pairs(
+    cc: CoriolisConstants,
+    work: dict[str, Array],
+    b: int,
+    lower_index: NDArray[np.int64],
+    unrelated_index: NDArray[np.int64],
+    out: Array,
+    k: int | None = None,
+) -> Array:
+    """The pairs of the first b samples of a chunk (:func:`_chunk` done) into ``out`` (b, k, k),
+    over the first k joints (all by default), entries by flat index (k × k): i carrying j:
+    C_ij = Sᵢ·Fⱼ and C_ji = (Pⱼ, Gⱼ)·(Ṡᵢ, wᵢ) (``lower_index``: (j, i)); zero between
+    branches (``unrelated_index``)."""
+    k = len(cc.parent) if k is None else k
+    S, F, Sd, PG = (work[name][:, :k, :b] for name in ("S", "F", "Sd", "PG"))
+    # As b products of (k × 6)(6 × k) and (k × 9)(9 × k) matrices, which leave the samples
+    # first.
     C = np.matmul(S.transpose(2, 1, 0), F.transpose(2, 0, 1), out=out)
-    lower = np.matmul(PG.transpose(2, 1, 0), Sd.transpose(2, 0, 1), out=work["lower"])
+    lower = work["lower"].reshape(-1)[: b * k * k].reshape(b, k, k)
+    np.matmul(PG.transpose(2, 1, 0), Sd.transpose(2, 0, 1), out=lower)
     # Entries taken from the lower products, then zeros between branches, by flat index.
-    C_flat = C.reshape(B, n * n)
-    C_flat[:, cc.lower_index] = lower.reshape(B, n * n)[:, cc.lower_index]
-    if cc.unrelated_index.size:
-        C_flat[:, cc.unrelated_index] = 0.0
+    C_flat = C.reshape(b, k * k)
+    C_flat[:, lower_index] = lower.reshape(b, k * k)[:, lower_index]
+    if unrelated_index.size:
+        C_flat[:, unrelated_index] = 0.0
+    return C
+
+
+def _leaf_mimic_pairs(cc: CoriolisConstants, work: dict[str, Array], b: int, out: Array) -> Array:
+    """C_q (b, nq, nq) straight from the pairs when every coupled mimic joint is a leaf beside
+    its coordinate's joint (the coordinates' joints first): C_q = Sᵀ C_θ S merges columns j
+    into a, and for x carrying both, C_xa + m C_xj = Sₓ·(F_a + m F_j) and
+    C_ax + m C_jx = (P_a + m P_j, G_a + m G_j)·(Ṡₓ, wₓ); the diagonal entry (a, a) is
+    C_aa + m² C_jj (a and j are unrelated)."""
+    nq = len(cc.primary)
+    S, F, PG = work["S"], work["F"], work["PG"]
+    # C_aa + Σ m² C_jj over the joints j merged into a, before the merge.
+    diagonal = work["diagonal"][: len(cc.merged_joints), :b]
+    for row, a in enumerate(cc.merged_joints):
+        np.einsum("kb,kb->b", S[:, a, :b], F[:, a, :b], out=diagonal[row])
+    for j, a, multiplier in cc.mimic:
+        row = cc.merged_joints.index(a)
+        diagonal[row] += multiplier**2 * np.einsum("kb,kb->b", S[:, j, :b], F[:, j, :b])
+    # Fₐ + m Fⱼ and (Pₐ + m Pⱼ, Gₐ + m Gⱼ).
+    for j, a, multiplier in cc.mimic:
+        F[:, a] += multiplier * F[:, j]
+        PG[:, a] += multiplier * PG[:, j]
+    C = _pairs(cc, work, b, cc.merged_lower_index, cc.merged_unrelated_index, out, nq)
+    for row, a in enumerate(cc.merged_joints):
+        C[:, a, a] = diagonal[row]
     return C
