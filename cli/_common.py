@@ -48,6 +48,29 @@ def finite_vector(values: list[float] | None, what: str) -> tuple[float, ...] | 
     return tuple(values)
 
 
+def input_size(path: str) -> int:
+    """Size in bytes of the input ``path`` for the progress bar (0 for ``-`` or a pipe)."""
+    try:
+        return 0 if path == "-" else os.path.getsize(path)
+    except OSError:
+        return 0
+
+
+def output_option(path: str | None) -> str | None:
+    """The value of ``-o``/``--output``, refused when it is an empty name."""
+    if path is not None and path.strip() == "":
+        raise CliError("-o/--output: the file name is empty")
+    return path
+
+
+def first_non_finite(values: Any) -> int | None:
+    """Index of the first row of the (N, m) array ``values`` with a non-finite cell, or None."""
+    import numpy as np
+
+    bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+    return int(bad[0]) if bad.size else None
+
+
 def load_model(path: str, *, mimic: bool = True, show_warnings: bool = True) -> Any:
     """urdfdyn.load(path) with every problem turned into a one-line CliError.
 

@@ -6,12 +6,21 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
-import os
 import sys
 from collections.abc import Sequence
 from typing import Any
 
-from ._common import CliError, Progress, finite_vector, load_model, note, use_utf8
+from ._common import (
+    CliError,
+    Progress,
+    finite_vector,
+    first_non_finite,
+    input_size,
+    load_model,
+    note,
+    output_option,
+    use_utf8,
+)
 
 BLOCK_ROWS = 1024
 """Rows integrated (and written) per call of urdfdyn.simulate.simulate_sampled."""
@@ -84,6 +93,7 @@ def run(args: argparse.Namespace) -> int:
     from urdfdyn.errors import SingularMassMatrixError, UrdfdynError
     from urdfdyn.simulate import simulate_sampled
 
+    output_option(args.output)
     gravity = finite_vector(args.gravity, "--gravity")
     kwargs = {} if gravity is None else {"gravity": gravity}
     if args.substeps < 1:
@@ -101,13 +111,14 @@ def run(args: argparse.Namespace) -> int:
         if layout.ignored:
             names = ", ".join(repr(c) for c in layout.ignored)
             s = "s" if len(layout.ignored) > 1 else ""
-            note(f"{args.torques}: ignoring column{s} {names}")
+            note(f"{layout.path}: ignoring column{s} {names}")
         if args.output is None:
             use_utf8(sys.stdout)
             sink: contextlib.AbstractContextManager = contextlib.nullcontext(sys.stdout)
         else:
             sink = trajectory.atomic_output(args.output)
-        progress = Progress(os.path.getsize(args.torques)) if Progress.wanted() else None
+        size = input_size(args.torques)
+        progress = Progress(size) if Progress.wanted() else None
         n = torques.n_rows
         header = trajectory.trajectory_header(model.joint_names)
         with sink as out:
@@ -116,21 +127,30 @@ def run(args: argparse.Namespace) -> int:
                 # Rows a..b (b included: the next block's first state); the last block ends at n-1.
                 b = min(a + BLOCK_ROWS, n - 1)
                 try:
-                    sim = simulate_sampled(
-                        model, q, qd, torques.t[a:b + 1], torques.tau[a:b + 1],
-                        method=args.method, substeps=args.substeps, **kwargs,
-                    )
+                    with np.errstate(all="ignore"):
+                        sim = simulate_sampled(
+                            model, q, qd, torques.t[a:b + 1], torques.tau[a:b + 1],
+                            method=args.method, substeps=args.substeps, **kwargs,
+                        )
                 except SingularMassMatrixError as e:
                     raise CliError(f"{args.robot}: {e}") from None
                 except UrdfdynError as e:
-                    raise CliError(f"{args.torques}: {e} (try --substeps)") from None
+                    msg = str(e).replace("try more substeps", "try --substeps")
+                    raise CliError(f"{layout.path}: {msg}") from None
                 end = b + 1 if b == n - 1 else b  # rows [a, end) are final
                 rows = np.hstack([sim.q, sim.qd, sim.qdd])[: end - a]
+                bad = first_non_finite(rows)
+                if bad is not None:
+                    raise CliError(
+                        f"{layout.path}: line {a + bad + 2}: the state became non-finite at "
+                        f"t = {torques.t_text[a + bad]} (the torque or the state is too large, "
+                        f"or the step is: try --substeps)"
+                    )
                 out.write(header + trajectory.format_rows(rows, torques.t_text[a:end]))
                 header = ""
                 q, qd = sim.q[-1], sim.qd[-1]
                 if progress is not None:
-                    progress.update(end, os.path.getsize(args.torques) * end // n)
+                    progress.update(end, size * end // n)
                 if end == n:
                     break
             if args.output is None:

@@ -7,20 +7,36 @@ import argparse
 import contextlib
 import csv
 import io
-import os
 import sys
 from typing import Any
 
-from ._common import CliError, Progress, finite_vector, load_model, note, use_utf8
+from ._common import (
+    CliError,
+    Progress,
+    finite_vector,
+    first_non_finite,
+    input_size,
+    load_model,
+    note,
+    output_option,
+    use_utf8,
+)
+
+NON_FINITE = "torques are not finite (inputs too large?)"
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
     import urdfdyn
     from urdfdyn import trajectory
     from urdfdyn.errors import UrdfdynError
 
     gravity = finite_vector(args.gravity, "--gravity")
-    chunk_rows = args.chunk_rows or trajectory.DEFAULT_CHUNK_ROWS
+    output_option(args.output)
+    chunk_rows = (
+        trajectory.DEFAULT_CHUNK_ROWS if args.chunk_rows is None else args.chunk_rows
+    )
     if chunk_rows < 1:
         raise CliError(f"--chunk-rows: must be at least 1, got {chunk_rows}")
     kwargs = {} if gravity is None else {"gravity": gravity}
@@ -34,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
         layout = trajectory.read_columns(args.traj, model)
         if layout.ignored:
             names = ", ".join(repr(c) for c in layout.ignored)
-            note(f"{args.traj}: ignoring column{'s' if len(layout.ignored) > 1 else ''} {names}")
+            note(f"{layout.path}: ignoring column{'s' if len(layout.ignored) > 1 else ''} {names}")
         if args.output is None:
             use_utf8(sys.stdout)
             sink: contextlib.AbstractContextManager = contextlib.nullcontext(sys.stdout)
@@ -42,12 +58,19 @@ def run(args: argparse.Namespace) -> int:
             sink = trajectory.atomic_output(args.output)
         progress = None
         if Progress.wanted():
-            progress = Progress(os.path.getsize(args.traj))
+            progress = Progress(input_size(args.traj))
         rows = 0
         header = trajectory.output_header(model.joint_names, layout.t is not None)
         with sink as out:
             for chunk in trajectory.iter_chunks(args.traj, model, chunk_rows, layout=layout):
-                tau = urdfdyn.inverse_dynamics(model, chunk.q, chunk.qd, chunk.qdd, **kwargs)
+                # Huge finite inputs overflow to inf/nan: reported below as one line.
+                with np.errstate(all="ignore"):
+                    tau = urdfdyn.inverse_dynamics(model, chunk.q, chunk.qd, chunk.qdd, **kwargs)
+                bad = first_non_finite(tau)
+                if bad is not None:
+                    raise CliError(
+                        f"{layout.path}: line {chunk.first_line + bad}: {NON_FINITE}"
+                    )
                 # The header goes out with the first rows: an error in the first chunk
                 # leaves stdout empty.
                 out.write(header + trajectory.format_rows(tau, chunk.t_text))
@@ -112,7 +135,7 @@ def _run_closed_chain(
         layout = trajectory.read_columns(args.traj, view)
         if layout.ignored:
             names = ", ".join(repr(c) for c in layout.ignored)
-            note(f"{args.traj}: ignoring column{'s' if len(layout.ignored) > 1 else ''} {names}")
+            note(f"{layout.path}: ignoring column{'s' if len(layout.ignored) > 1 else ''} {names}")
         if args.output is None:
             use_utf8(sys.stdout)
             sink: contextlib.AbstractContextManager = contextlib.nullcontext(sys.stdout)
@@ -120,7 +143,7 @@ def _run_closed_chain(
             sink = trajectory.atomic_output(args.output)
         progress = None
         if Progress.wanted():
-            progress = Progress(os.path.getsize(args.traj))
+            progress = Progress(input_size(args.traj))
         columns = (["t"] if layout.t is not None else []) + [f"tau_{j}" for j in chain.actuated]
         if args.with_motion:
             for prefix in ("q_", "qd_", "qdd_"):
@@ -131,15 +154,21 @@ def _run_closed_chain(
         with sink as out:
             for chunk in trajectory.iter_chunks(args.traj, view, chunk_rows, layout=layout):
                 try:
-                    sol = closed_chain.closed_chain_inverse_dynamics(
-                        chain, chunk.q, chunk.qd, chunk.qdd, q_guess=q_last, **kwargs
-                    )
+                    with np.errstate(all="ignore"):
+                        sol = closed_chain.closed_chain_inverse_dynamics(
+                            chain, chunk.q, chunk.qd, chunk.qdd, q_guess=q_last, **kwargs
+                        )
                 except closed_chain.ClosedChainError as e:
-                    raise CliError(_at_line(args.traj, chunk.first_line, e)) from None
+                    raise CliError(_at_line(layout.path, chunk.first_line, e)) from None
                 q_last = sol.q[-1]
                 values = sol.u
                 if args.with_motion:
                     values = np.concatenate([sol.u, sol.q, sol.qd, sol.qdd], axis=1)
+                bad = first_non_finite(values)
+                if bad is not None:
+                    raise CliError(
+                        f"{layout.path}: line {chunk.first_line + bad}: {NON_FINITE}"
+                    )
                 out.write(header + trajectory.format_rows(values, chunk.t_text))
                 header = ""
                 rows += chunk.n_rows

@@ -19,11 +19,8 @@ def _report_text(report: Any, oracle: str | None) -> str:
         f"{report.source}: nq = {report.nq}, {report.n_states} states, mimic "
         f"{'coupled' if report.mimic else 'independent'}, tolerance {report.tolerance:g}"
         + (f", Pinocchio loads {oracle}" if oracle else ""),
-        f"  {'quantity':<24} {'max abs diff':>14} {'max rel diff':>14}  result",
+        *report.table(),
     ]
-    for r in report.quantities:
-        lines.append(f"  {r.name:<24} {r.max_abs:>14.3e} {r.max_rel:>14.3e}  "
-                     f"{'PASS' if r.passed else 'FAIL'}")
     lines.append("PASS" if report.passed else "FAIL")
     return "\n".join(lines) + "\n"
 
@@ -78,7 +75,8 @@ def run(args: argparse.Namespace) -> int:
             d["oracle_path"] = args.oracle_urdf
         if args.traj is not None:
             d["trajectory"] = args.traj
-        sys.stdout.write(json.dumps(d, indent=2, ensure_ascii=False) + "\n")
+        # Strict JSON: a quantity that does not apply has null diffs (to_dict), never NaN.
+        sys.stdout.write(json.dumps(d, indent=2, ensure_ascii=False, allow_nan=False) + "\n")
     else:
         sys.stdout.write(_report_text(report, args.oracle_urdf))
     sys.stdout.flush()

@@ -12,6 +12,7 @@ and a quantity passes when ``max_rel <= tolerance`` (1e-9 by default).
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -76,20 +77,39 @@ class Report:
         return all(r.passed for r in self.quantities)
 
     def to_dict(self) -> dict[str, Any]:
+        """The report as a JSON-able dict (a quantity that does not apply has null diffs)."""
         d = asdict(self)
+        for r in d["quantities"]:
+            for key in ("max_abs", "max_rel"):
+                if not math.isfinite(r[key]):
+                    r[key] = None
         d["passed"] = self.passed
         return d
+
+    def table(self) -> list[str]:
+        """The per-quantity lines of the text report: a header, then one aligned line per
+        quantity (its diffs, PASS/FAIL, and why it does not apply when it does not)."""
+        width = max([24] + [len(r.name) for r in self.quantities])
+
+        def num(x: float) -> str:
+            return f"{x:>14.3e}" if math.isfinite(x) else f"{'n/a':>14}"
+
+        lines = [f"  {'quantity':<{width}} {'max abs diff':>14} {'max rel diff':>14}  result"]
+        for r in self.quantities:
+            result = "PASS" if r.passed else "FAIL"
+            if r.note:
+                why = r.note[len("n/a: "):] if r.note.startswith("n/a: ") else r.note
+                result += f" (not applicable: {why})"
+            lines.append(f"  {r.name:<{width}} {num(r.max_abs)} {num(r.max_rel)}  {result}")
+        return lines
 
     def __str__(self) -> str:
         lines = [
             f"{self.source}: nq = {self.nq}, {self.n_states} states, mimic "
             f"{'coupled' if self.mimic else 'independent'} (oracle coupling: {self.coupling}), "
             f"tolerance {self.tolerance:g}",
-            f"  {'quantity':<24} {'max abs diff':>14} {'max rel diff':>14}  result",
+            *self.table(),
         ]
-        for r in self.quantities:
-            result = r.note or ("PASS" if r.passed else "FAIL")
-            lines.append(f"  {r.name:<24} {r.max_abs:>14.3e} {r.max_rel:>14.3e}  {result}")
         lines.append("PASS" if self.passed else "FAIL")
         return "\n".join(lines)
 

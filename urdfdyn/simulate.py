@@ -214,7 +214,8 @@ def simulate_sampled(
             raise TrajectoryError(
                 f"simulation of '{model.name}' diverged in the step from t = {float(t[k])!r} "
                 f"to t = {float(t[k + 1])!r} s with {method}, {substeps} substep"
-                f"{'s' if substeps > 1 else ''}: the step is too large"
+                f"{'s' if substeps > 1 else ''}: the state became non-finite (either the step "
+                f"is too large: try more substeps, or the torque or the state is too large)"
             )
         q[k + 1], qd[k + 1] = qs, qds
     return Trajectory(*(_readonly(a) for a in (t, q, qd, qdd, table)))

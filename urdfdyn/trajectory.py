@@ -21,6 +21,11 @@ The input format (the contract the ``urdfdyn inverse`` command documents):
 * Every other column is ignored (:attr:`Layout.ignored`); its cells are not checked.
 * Blank lines at the very end of the file are ignored; anywhere else they are an error.
 
+The input may be a regular file or anything readable once that is not a directory (a pipe
+such as ``<(cmd)`` or ``/dev/stdin``, a character device); ``-`` is standard input, named
+``<stdin>`` in messages. Such an input is copied to an anonymous temporary file as it is read
+(memory stays bounded).
+
 Every problem raises :class:`urdfdyn.errors.TrajectoryError` with a one-line message naming the
 file and the line (1 = the header) and column, e.g.::
 
@@ -43,10 +48,13 @@ import difflib
 import io
 import itertools
 import os
+import shutil
+import stat
+import sys
 import tempfile
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol, TextIO
 
 import numpy as np
@@ -121,6 +129,9 @@ class Layout:
     """Names of the columns that are not used, in file order."""
     header_bytes: int
     """Size of the header line in bytes (where the data starts)."""
+    spool: _Spool | None = field(default=None, repr=False, compare=False)
+    """For an input that can be read only once (a pipe, ``-``): the copy of it that
+    :func:`iter_chunks` reads the rows from."""
 
     @property
     def ncols(self) -> int:
@@ -284,16 +295,69 @@ def _parse_header(path: str, names: list[str], model: ModelLike, header_bytes: i
     return layout
 
 
-def _open(path: str | os.PathLike[str]) -> io.BufferedReader:
-    name = os.fspath(path)
+STDIN = "-"
+"""The input name that means standard input (named ``<stdin>`` in messages)."""
+
+
+def _label(name: str) -> str:
+    """The name of the input ``name`` in messages."""
+    return "<stdin>" if name == STDIN else name
+
+
+class _Spool:
+    """An anonymous temporary copy of an input that can be read only once (a pipe, a
+    character device, standard input), so that its header and its rows can be read apart
+    (memory stays bounded: the copy is on disk)."""
+
+    def __init__(self, source: Any) -> None:
+        self.file = tempfile.TemporaryFile()
+        shutil.copyfileobj(source, self.file, 1 << 20)
+        self.file.flush()
+
+    def reopen(self) -> io.BufferedReader:
+        """A new reader of the copy, at its start (the callers close it)."""
+        fb = open(os.dup(self.file.fileno()), "rb")
+        fb.seek(0)
+        return fb
+
+    def __del__(self) -> None:
+        self.file.close()
+
+
+def _open_spool(name: str) -> tuple[io.BufferedReader, _Spool | None]:
+    """Open the input ``name`` (a path or :data:`STDIN`) for reading bytes.
+
+    A regular file is opened as is; anything else that is readable and not a directory
+    (a pipe such as ``<(cmd)`` or ``/dev/stdin``, a character device, ``-``) is copied once
+    into a :class:`_Spool`, returned with the reader so that later reads reuse it.
+    """
+    label = _label(name)
     try:
-        return open(name, "rb")  # the callers close it
+        if name == STDIN:
+            spool = _Spool(sys.stdin.buffer)
+            return spool.reopen(), spool
+        fb = open(name, "rb")  # the callers close it
     except FileNotFoundError:
-        raise TrajectoryError(f"{name}: no such file") from None
+        raise TrajectoryError(f"{label}: no such file") from None
     except IsADirectoryError:
-        raise TrajectoryError(f"{name}: is a directory, not a CSV file") from None
+        raise TrajectoryError(f"{label}: is a directory, not a CSV file") from None
     except OSError as e:
-        raise TrajectoryError(f"{name}: cannot read ({e.strerror or e})") from None
+        raise TrajectoryError(f"{label}: cannot read ({e.strerror or e})") from None
+    if stat.S_ISREG(os.fstat(fb.fileno()).st_mode):
+        return fb, None
+    try:
+        with fb:
+            spool = _Spool(fb)
+    except IsADirectoryError:
+        raise TrajectoryError(f"{label}: is a directory, not a CSV file") from None
+    except OSError as e:
+        raise TrajectoryError(f"{label}: cannot read ({e.strerror or e})") from None
+    return spool.reopen(), spool
+
+
+def _open(name: str) -> io.BufferedReader:
+    """:func:`_open_spool` without the spool (for inputs read once from start to end)."""
+    return _open_spool(name)[0]
 
 
 def _header_names(path: str, fb: io.BufferedReader) -> tuple[list[str], int]:
@@ -323,8 +387,10 @@ def read_columns(path: str | os.PathLike[str], model: ModelLike) -> Layout:
     a partial ``qd_``/``qdd_`` group, or derivatives to derive without a ``t`` column.
     """
     name = os.fspath(path)
-    with _open(name) as fb:
-        return _read_header(name, fb, model)
+    fb, spool = _open_spool(name)
+    with fb:
+        layout = _read_header(_label(name), fb, model)
+    return layout if spool is None else replace(layout, spool=spool)
 
 
 # --------------------------------------------------------------------------------------------
@@ -698,9 +764,11 @@ def iter_chunks(
     """
     chunk_rows = _check_chunk_rows(chunk_rows)
     name = os.fspath(path)
-    with _open(name) as fb:
+    # A layout read from a pipe carries the pipe's copy: the rows are read from it.
+    fb = layout.spool.reopen() if layout is not None and layout.spool else _open(name)
+    with fb:
         if layout is None:
-            layout = _read_header(name, fb, model)
+            layout = _read_header(_label(name), fb, model)
         else:
             fb.seek(layout.header_bytes)
         reader = _Reader(layout, fb, chunk_rows)
@@ -713,7 +781,7 @@ def iter_chunks(
             rows += chunk.n_rows
             yield chunk
         if rows == 0:
-            raise TrajectoryError(f"{name}: no data rows after the header")
+            raise TrajectoryError(f"{_label(name)}: no data rows after the header")
 
 
 def _with_zero_derivatives(diff: _Differentiator, reader: _Reader) -> Iterator[Chunk]:
@@ -750,7 +818,8 @@ def read_trajectory(
     t = None if layout.t is None else np.concatenate([c.t for c in chunks])  # type: ignore[misc]
     t_text = None if layout.t is None else [s for c in chunks for s in c.t_text or ()]
     return Trajectory(
-        layout, t, np.concatenate([c.q for c in chunks]), np.concatenate([c.qd for c in chunks]),
+        replace(layout, spool=None), t, np.concatenate([c.q for c in chunks]),
+        np.concatenate([c.qd for c in chunks]),
         np.concatenate([c.qdd for c in chunks]), t_text,
     )
 
@@ -870,8 +939,8 @@ def read_torque_columns(path: str | os.PathLike[str], model: ModelLike) -> Torqu
     columns, no ``t`` column, a ``tau_`` column naming no coordinate (unknown, fixed or
     coupled mimic joint), or a missing ``tau_`` column.
     """
-    name = os.fspath(path)
-    with _open(name) as fb:
+    name = _label(os.fspath(path))
+    with _open(os.fspath(path)) as fb:
         names, header_bytes = _header_names(name, fb)
         return _parse_torque_header(name, names, model, header_bytes)
 
@@ -889,8 +958,8 @@ def read_torques(
     file, the line (1 = the header) and the column.
     """
     chunk_rows = _check_chunk_rows(chunk_rows)
-    name = os.fspath(path)
-    with _open(name) as fb:
+    name = _label(os.fspath(path))
+    with _open(os.fspath(path)) as fb:
         names, header_bytes = _header_names(name, fb)
         layout = _parse_torque_header(name, names, model, header_bytes)
         blocks: list[np.ndarray] = []
@@ -980,34 +1049,83 @@ def format_rows(values: np.ndarray, t_text: Sequence[str] | None = None) -> str:
     return (fmt * n) % tuple(cells.ravel().tolist())
 
 
+def _output_target(name: str) -> tuple[str, bool]:
+    """(the path to write, whether to write it atomically) for the output path ``name``.
+
+    A regular file or a path that does not exist yet is written atomically; a symlink is
+    followed to its target (which is then replaced, in the target's directory); anything else
+    (a character device such as /dev/null, a FIFO, a /proc/self/fd link such as /dev/stdout
+    that does not resolve to a real path) is written directly.
+    """
+    try:
+        st: os.stat_result | None = os.stat(name)  # follows symlinks
+    except FileNotFoundError:
+        st = None
+    except OSError as e:
+        raise TrajectoryError(f"{name}: cannot write ({e.strerror or e})") from None
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise TrajectoryError(f"{name}: is a directory")
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        return name, False
+    if not os.path.islink(name):
+        return name, True
+    target = os.path.realpath(name)
+    if st is None:  # a dangling symlink: create its target
+        return target, True
+    try:
+        same = os.path.samestat(os.stat(target), st)
+    except OSError:
+        same = False
+    # A magic link (/proc/self/fd/N, /dev/stdout to a deleted file) has no real path.
+    return (target, True) if same else (name, False)
+
+
 @contextmanager
 def atomic_output(path: str | os.PathLike[str]) -> Iterator[TextIO]:
     """Open ``path`` for writing text so that it appears only complete.
 
-    Writes go to a temporary file in the same directory, renamed over ``path`` when the
-    ``with`` block ends normally; on an exception the temporary file is removed and an
-    existing ``path`` is left untouched. The new file gets the permissions of a normally
-    created one (0666 minus the umask). A missing directory raises TrajectoryError.
+    For a regular file or a path that does not exist yet, writes go to a temporary file in
+    the same directory, renamed over ``path`` when the ``with`` block ends normally; on an
+    exception the temporary file is removed and an existing ``path`` is left untouched. A new
+    file gets the permissions of a normally created one (0666 minus the umask), an existing
+    one keeps its permissions. A symlink is followed: its target is replaced the same way
+    (the link stays). Anything else that exists (a character device such as /dev/null, a
+    FIFO, /dev/stdout on a pipe) is opened and written directly: there a partial output on
+    an error is unavoidable. An empty name, a directory or a missing directory raises
+    TrajectoryError.
     """
     name = os.fspath(path)
-    directory = os.path.dirname(name) or "."
+    if name == "":
+        raise TrajectoryError("output file name is empty")
+    target, atomic = _output_target(name)
+    if not atomic:
+        try:
+            f = open(target, "w", encoding="utf-8", newline="\n")
+        except OSError as e:
+            raise TrajectoryError(f"{name}: cannot write ({e.strerror or e})") from None
+        with f:
+            yield f
+        return
+    directory = os.path.dirname(target) or "."
     if not os.path.isdir(directory):
         raise TrajectoryError(f"{name}: output directory {directory!r} does not exist")
-    if os.path.isdir(name):
-        raise TrajectoryError(f"{name}: is a directory")
+    try:
+        mode = stat.S_IMODE(os.stat(target).st_mode)
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        mode = 0o666 & ~umask
     try:
         fd, tmp = tempfile.mkstemp(
-            dir=directory, prefix="." + os.path.basename(name) + ".", suffix=".tmp"
+            dir=directory, prefix="." + os.path.basename(target) + ".", suffix=".tmp"
         )
     except OSError as e:
         raise TrajectoryError(f"{name}: cannot write ({e.strerror or e})") from None
     try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
+        os.chmod(tmp, mode)
         with open(fd, "w", encoding="utf-8", newline="\n") as f:
             yield f
-        os.replace(tmp, name)
+        os.replace(tmp, target)
     except BaseException:
         try:
             os.unlink(tmp)

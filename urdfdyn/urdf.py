@@ -42,8 +42,9 @@ def load(path: str | os.PathLike[str], *, mimic: bool = True) -> Model:
     path = Path(path)
     if path.is_dir():
         raise IsADirectoryError(f"{path}: is a directory, not a URDF file")
-    if not path.is_file():
+    if not path.exists():
         raise FileNotFoundError(f"{path}: no such file")
+    # Any readable non-directory works: a regular file, a pipe (/dev/fd/N), a device.
     return load_string(path.read_bytes(), source=str(path), mimic=mimic)
 
 
