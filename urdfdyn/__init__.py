@@ -42,6 +42,7 @@ from .dynamics import (
 from .errors import (
     SingularMassMatrixError,
     TrajectoryError,
+    UnknownFrameError,
     UnsupportedUrdfError,
     UrdfdynError,
     UrdfError,
@@ -98,6 +99,7 @@ __all__ = [
     "SingularConstraintError",
     "SingularMassMatrixError",
     "TrajectoryError",
+    "UnknownFrameError",
     "UnsupportedUrdfError",
     "UrdfError",
     "UrdfStructureError",

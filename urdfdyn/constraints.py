@@ -148,7 +148,7 @@ class PointContact(Constraint):
         point: ArrayLike = (0.0, 0.0, 0.0),
         anchor: ArrayLike | None = None,
     ):
-        model.link(frame)  # KeyError naming it if absent
+        model.link(frame)  # UnknownFrameError naming it if absent
         self.model, self.frame, self.dim = model, frame, 3
         self.point = np.asarray(point, dtype=float).reshape(3)
         self.anchor = None if anchor is None else np.asarray(anchor, dtype=float).reshape(3)

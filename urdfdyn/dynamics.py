@@ -88,9 +88,12 @@ def base_acceleration(gravity: ArrayLike) -> Array:
     (For the default ``GRAVITY`` a shared read-only array.)"""
     if gravity is GRAVITY:
         return _BASE_ACCELERATION
-    g = np.asarray(gravity, dtype=float)
+    try:
+        g = np.asarray(_real_array("gravity", gravity), dtype=float)
+    except (TypeError, ValueError):
+        g = np.full(0, np.nan)
     if g.shape != (3,) or not np.all(np.isfinite(g)):
-        raise ValueError(f"gravity must be 3 finite numbers, got {gravity!r}")
+        raise TrajectoryError(f"gravity must be 3 finite numbers, got {gravity!r}")
     return np.concatenate([-g, np.zeros(3)])
 
 
@@ -128,8 +131,9 @@ def joint_forces(
     # A tool wrench is one more child of its link's body: F_b += Adᵀ_{h⁻¹} F_t.
     for frame, F_t in (tool_wrenches or {}).items():
         link = model.link(frame)
+        F_t = _tool_wrench(frame, F_t, theta.shape[:-1])
         if link.body >= 0:
-            F[link.body] = F[link.body] + Ad_inv_T_wrench(link.pose, np.asarray(F_t, float))
+            F[link.body] = F[link.body] + Ad_inv_T_wrench(link.pose, F_t)
 
     # Backward recursion, i = n..1: τᵢ = ξᵢᵀ Fᵢ, and F_λ(i) += Adᵀ_{g⁻¹_{λ(i),i}} Fᵢ.
     tau = np.empty((*theta.shape[:-1], model.n_joints))
@@ -250,7 +254,7 @@ def batch_states(model: Model, **arrays: ArrayLike) -> list[Array]:
     Raises :class:`~urdfdyn.errors.TrajectoryError` naming the argument for a wrong last
     dimension or a non-finite value (and the first bad sample of a batch).
     """
-    out = [np.asarray(value, dtype=float) for value in arrays.values()]
+    out = [_real_array(name, value) for name, value in arrays.items()]
     shape = out[0].shape
     if shape and shape[-1] == model.nq and all(a.shape == shape for a in out):
         # The usual case, one shape, checked at once: small inputs joined, large ones by a
@@ -267,14 +271,47 @@ def batch_states(model: Model, **arrays: ArrayLike) -> list[Array]:
     return _checked_states(model, arrays)
 
 
+def _real_array(name: str, value: ArrayLike) -> Array:
+    """``value`` as a float64 array; complex, boolean and object (e.g. None) entries are a
+    TrajectoryError naming ``name`` (integers and other float types are converted)."""
+    if type(value) is np.ndarray and value.dtype == np.float64:
+        return value
+    a = np.asarray(value)
+    if a.dtype.kind not in "fiu":
+        raise TrajectoryError(
+            f"{name}: expected real numbers (float or integer), got an array of dtype {a.dtype}"
+        )
+    return a.astype(np.float64, copy=False)
+
+
+def _tool_wrench(frame: str, value: ArrayLike, batch: tuple[int, ...]) -> Array:
+    """The tool wrench of ``frame`` as a float array (6,) or (..., 6) that broadcasts against
+    the batch shape ``batch``; otherwise a TrajectoryError naming the frame."""
+    F_t = _real_array(f"tool_wrenches[{frame!r}]", value)
+    try:
+        ok = F_t.ndim >= 1 and F_t.shape[-1] == 6
+        if ok:
+            np.broadcast_shapes(F_t.shape[:-1], batch)
+    except ValueError:
+        ok = False
+    if not ok:
+        raise TrajectoryError(
+            f"tool_wrenches[{frame!r}]: expected a wrench (f, tau) of shape (6,) or (..., 6) "
+            f"matching the batch shape {batch}, got {F_t.shape}"
+        )
+    if not np.all(np.isfinite(F_t)):
+        raise TrajectoryError(f"tool_wrenches[{frame!r}]: non-finite value")
+    return F_t
+
+
 def _checked_states(model: Model, arrays: Mapping[str, ArrayLike]) -> list[Array]:
     """batch_states, array by array, with the error for the first bad one."""
     out = []
     for name, value in arrays.items():
-        a = np.asarray(value, dtype=float)
+        a = _real_array(name, value)
         if a.ndim == 0 or a.shape[-1] != model.nq:
             raise TrajectoryError(
-                f"{name}: expected shape (nq,) or (N, nq) with nq = {model.nq} "
+                f"{name}: expected shape (nq,) or (..., nq) with nq = {model.nq} "
                 f"({', '.join(model.joint_names[:4])}{', ...' if model.nq > 4 else ''}), "
                 f"got {a.shape}"
             )
@@ -286,5 +323,12 @@ def _checked_states(model: Model, arrays: Mapping[str, ArrayLike]) -> list[Array
                 f"'{model.joint_names[bad[-1]]}'{where}"
             )
         out.append(a)
-    shape = np.broadcast_shapes(*(a.shape for a in out))
+    try:
+        shape = np.broadcast_shapes(*(a.shape for a in out))
+    except ValueError:
+        shapes = ", ".join(f"{name} {a.shape}" for name, a in zip(arrays, out, strict=True))
+        raise TrajectoryError(
+            f"{', '.join(arrays)}: the batch shapes do not match ({shapes}); expected the "
+            f"same shape (..., nq) or shapes that broadcast"
+        ) from None
     return [np.broadcast_to(a, shape) for a in out]

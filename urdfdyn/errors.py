@@ -5,7 +5,8 @@ one line that names the file and the element (or the CSV row/column) at fault, e
 
     robot.urdf: joint 'elbow': child link 'forearm' does not exist
 
-All are ``ValueError`` subclasses, so ``except ValueError`` also catches them.
+All are ``ValueError`` subclasses, so ``except ValueError`` also catches them
+(:class:`UnknownFrameError` is a ``KeyError`` as well).
 """
 
 from __future__ import annotations
@@ -40,6 +41,15 @@ class UnsupportedUrdfError(UrdfError):
 class TrajectoryError(UrdfdynError):
     """A trajectory (CSV or arrays) is malformed: missing/duplicate columns, bad cells, NaN,
     wrong shapes, non-increasing time."""
+
+
+class UnknownFrameError(UrdfdynError, KeyError):
+    """A frame (link) name that the model does not have; the message suggests the closest
+    name. Also a ``KeyError``, so ``except KeyError`` catches it as before."""
+
+    def __str__(self) -> str:
+        # KeyError would quote the message; this is a one-line message like the others.
+        return str(self.args[0]) if self.args else ""
 
 
 class SingularMassMatrixError(UrdfdynError):

@@ -18,6 +18,7 @@ joints; joint positions follow from them affinely::
 
 from __future__ import annotations
 
+import difflib
 import warnings
 from dataclasses import dataclass, field
 
@@ -25,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import spatial
-from .errors import UrdfStructureError, UrdfWarning
+from .errors import UnknownFrameError, UrdfStructureError, UrdfWarning
 
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
 
@@ -172,11 +173,15 @@ class Model:
         return float(sum(link.mass for link in self.links))
 
     def link(self, name: str) -> Link:
-        """The link called ``name`` (KeyError naming it otherwise)."""
+        """The link called ``name``; otherwise :class:`~urdfdyn.errors.UnknownFrameError`
+        (a ``KeyError``) naming it and the closest link name."""
         for link in self.links:
             if link.name == name:
                 return link
-        raise KeyError(f"model '{self.name}' has no link '{name}'")
+        names = [link.name for link in self.links]
+        guess = difflib.get_close_matches(str(name), names, n=1)
+        hint = f" (did you mean '{guess[0]}'?)" if guess else ""
+        raise UnknownFrameError(f"model '{self.name}' has no link {name!r}{hint}")
 
     def joint_positions(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         """theta (..., n) of every moving joint from the coordinates q (..., nq)."""
