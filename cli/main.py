@@ -44,9 +44,13 @@ Output CSV (stdout, or OUT.csv written atomically with -o): header t (if the
   for every coordinate in model order: N*m for revolute and continuous joints,
   N for prismatic ones, each printed as Python's repr(float) (the shortest text
   that reads back to the same double).
+TRAJ.csv may be - (standard input) or a pipe such as <(cmd).
+-o: a regular file (or a new one) is written atomically; a symlink's target is
+  replaced; a device or FIFO (/dev/null, /dev/stdout) is written directly.
 Errors (exit status 2) are one line on stderr naming the file, the line (the
-  header is line 1) and the column or joint at fault; with -o nothing is
-  written (an existing OUT.csv stays untouched)."""
+  header is line 1) and the column or joint at fault, also for torques that
+  overflow on huge inputs; with -o nothing is written (an existing OUT.csv
+  stays untouched; a device or FIFO may get part of the output)."""
 
 
 FORWARD_CONTRACT = """\

@@ -1,4 +1,5 @@
-"""Write the closed-chain robots: robots/four_bar.{urdf,json}, robots/parallel_3x2.{urdf,json}.
+"""Write the closed-chain robots: robots/four_bar.{urdf,json}, robots/parallel_3x2.{urdf,json},
+and robots/four_bar_crank.csv (one turn of the four-bar's crank, the README's example).
 
 Both mechanisms move in the vertical x-z plane (gravity −z acts in the plane); every joint
 turns about −y, so that a positive angle turns +x towards +z (counter-clockwise seen with x
@@ -193,12 +194,24 @@ def parallel_3x2() -> tuple[str, dict]:
     return urdf, spec
 
 
+def four_bar_crank(rows: int = 201, duration: float = 2.0) -> str:
+    """CSV text (t, q_crank) of one turn of the crank at constant speed: ``rows`` samples of
+    q_crank = 2 pi t / duration over [0, duration] (qd, qdd are left to be derived)."""
+    lines = ["t,q_crank"]
+    for k in range(rows):
+        t = duration * k / (rows - 1)
+        lines.append(f"{t:.2f},{2 * math.pi * k / (rows - 1)!r}")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> None:
     for name, (urdf, spec) in (("four_bar", four_bar()), ("parallel_3x2", parallel_3x2())):
         with open(os.path.join(HERE, name + ".urdf"), "w", encoding="utf-8") as f:
             f.write(urdf)
         with open(os.path.join(HERE, name + ".json"), "w", encoding="utf-8") as f:
             f.write(json.dumps(spec, indent=2) + "\n")
+    with open(os.path.join(HERE, "four_bar_crank.csv"), "w", encoding="utf-8") as f:
+        f.write(four_bar_crank())
 
 
 if __name__ == "__main__":
