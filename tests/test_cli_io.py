@@ -129,6 +129,10 @@ def test_output_to_a_fifo_is_written_into_it(tmp_path, traj, command):
 
 def test_output_to_dev_null(traj):
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+    # Guard: an implementation that would rename a file over /dev/null (which, run as root,
+    # replaces the device) fails here, before the executable is run.
+    target, atomic = trajectory._output_target("/dev/null")
+    assert (target, atomic) == ("/dev/null", False), "/dev/null must be written directly"
     proc = run("inverse", PLANAR, traj, "-o", "/dev/null", check_rc=0)
     assert proc.out == "" and proc.err == ""
     assert stat.S_ISCHR(os.lstat("/dev/null").st_mode), "/dev/null is no longer a device"
