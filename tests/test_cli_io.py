@@ -12,6 +12,7 @@ import stat
 import subprocess
 import sys
 import threading
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -236,6 +237,8 @@ def test_read_trajectory_from_a_file_descriptor(traj):
     ("t,q_joint1,q_joint2\n0,0,0\n0.1,0,0\n0.2,0,0\n0.3,1e200,0\n0.4,0,0\n", 4),
     ("q_joint1,q_joint2,qd_joint1,qd_joint2,qdd_joint1,qdd_joint2\n"
      "0,0,0,0,0,0\n0,0,1e200,0,0,0\n", 3),
+    # The derivatives themselves overflow (the one-sided formula of row 1 reaches row 3).
+    ("t,q_joint1,q_joint2\n0,0,0\n0.1,0,0\n0.2,-1.7e308,0\n0.3,1.7e308,0\n0.4,0,0\n", 2),
 ])
 def test_inverse_huge_inputs_are_an_error(tmp_path, text, line):
     p = tmp_path / "huge.csv"
@@ -260,6 +263,17 @@ def test_forward_huge_torque_is_an_error(tmp_path, row):
                          "non-finite", "--substeps", "torque", "t = 0.")
     assert "RuntimeWarning" not in err
     assert not out.exists()
+
+
+def test_read_trajectory_derived_overflow_names_the_line(tmp_path):
+    p = tmp_path / "huge.csv"
+    p.write_text("t,q_joint1,q_joint2\n0,0,0\n0.1,0,0\n0.2,0,0\n0.3,0,-1.7e308\n"
+                 "0.4,0,1.7e308\n0.5,0,0\n0.6,0,0\n", encoding="utf-8")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no numpy RuntimeWarning either
+        with pytest.raises(urdfdyn.TrajectoryError,
+                           match=r"huge\.csv: line 4: the derived qd_joint2 is not finite"):
+            trajectory.read_trajectory(p, urdfdyn.load(PLANAR), chunk_rows=2)
 
 
 # --- 3. validate: quantities that do not apply, alignment, strict JSON -----------------------

@@ -686,9 +686,25 @@ class _Differentiator:
 
     def _derive(self, t: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         q = v[:, self.sl_q]
-        qd = v[:, self.sl_qd] if self.sl_qd is not None else gradient(q, t)
-        qdd = v[:, self.sl_qdd] if self.sl_qdd is not None else gradient(qd, t)
+        # Huge finite cells can overflow: reported by _check_derived, not as numpy warnings.
+        with np.errstate(over="ignore", invalid="ignore"):
+            qd = v[:, self.sl_qd] if self.sl_qd is not None else gradient(q, t)
+            qdd = v[:, self.sl_qdd] if self.sl_qdd is not None else gradient(qd, t)
         return qd, qdd
+
+    def _check_derived(self, qd: np.ndarray, qdd: np.ndarray, first_line: int) -> None:
+        """A derived qd/qdd that overflowed (cells too large) is an error naming its line."""
+        for level, values, given in ((1, qd, self.sl_qd), (2, qdd, self.sl_qdd)):
+            if given is not None:
+                continue
+            bad = np.argwhere(~np.isfinite(values))
+            if bad.size:
+                i, k = (int(x) for x in bad[0])
+                col = _LEVEL_PREFIX[level] + self.layout.joint_names[k]
+                raise TrajectoryError(
+                    f"{self.layout.path}: line {first_line + i}: the derived {col} is not "
+                    f"finite (the values it is derived from are too large)"
+                )
 
     def run(self, raws: Iterable[_Raw]) -> Iterator[Chunk]:
         path = self.layout.path
@@ -724,6 +740,7 @@ class _Differentiator:
             if end > emitted and n >= 3:
                 qd, qdd = self._derive(t, win_v)
                 sl = slice(emitted, end)
+                self._check_derived(qd[sl], qdd[sl], win_first + emitted)
                 yield Chunk(
                     t[sl].copy(), win_v[sl, self.sl_q].copy(), qd[sl].copy(), qdd[sl].copy(),
                     win_text[sl], win_first + emitted, bytes_done,
