@@ -272,7 +272,7 @@ def test_read_trajectory_derived_overflow_names_the_line(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no numpy RuntimeWarning either
         with pytest.raises(urdfdyn.TrajectoryError,
-                           match=r"huge\.csv: line 4: the derived qd_joint2 is not finite"):
+                           match=r"huge\.csv: line 2: the derived qdd_joint2 is not finite"):
             trajectory.read_trajectory(p, urdfdyn.load(PLANAR), chunk_rows=2)
 
 

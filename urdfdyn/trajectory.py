@@ -693,18 +693,21 @@ class _Differentiator:
         return qd, qdd
 
     def _check_derived(self, qd: np.ndarray, qdd: np.ndarray, first_line: int) -> None:
-        """A derived qd/qdd that overflowed (cells too large) is an error naming its line."""
+        """A derived qd/qdd that overflowed (cells too large) is an error naming the first
+        such row's line."""
+        first: tuple[int, int, np.ndarray] | None = None  # (row, level, values)
         for level, values, given in ((1, qd, self.sl_qd), (2, qdd, self.sl_qdd)):
-            if given is not None:
-                continue
-            bad = np.argwhere(~np.isfinite(values))
-            if bad.size:
-                i, k = (int(x) for x in bad[0])
-                col = _LEVEL_PREFIX[level] + self.layout.joint_names[k]
-                raise TrajectoryError(
-                    f"{self.layout.path}: line {first_line + i}: the derived {col} is not "
-                    f"finite (the values it is derived from are too large)"
-                )
+            rows = np.flatnonzero(~np.isfinite(values).all(axis=1))
+            if given is None and rows.size and (first is None or rows[0] < first[0]):
+                first = (int(rows[0]), level, values)
+        if first is not None:
+            i, level, values = first
+            k = int(np.flatnonzero(~np.isfinite(values[i]))[0])
+            col = _LEVEL_PREFIX[level] + self.layout.joint_names[k]
+            raise TrajectoryError(
+                f"{self.layout.path}: line {first_line + i}: the derived {col} is not "
+                f"finite (the values it is derived from are too large)"
+            )
 
     def run(self, raws: Iterable[_Raw]) -> Iterator[Chunk]:
         path = self.layout.path
