@@ -697,8 +697,10 @@ class _Differentiator:
         such row's line."""
         first: tuple[int, int, np.ndarray] | None = None  # (row, level, values)
         for level, values, given in ((1, qd, self.sl_qd), (2, qdd, self.sl_qdd)):
+            if given is not None:
+                continue
             rows = np.flatnonzero(~np.isfinite(values).all(axis=1))
-            if given is None and rows.size and (first is None or rows[0] < first[0]):
+            if rows.size and (first is None or rows[0] < first[0]):
                 first = (int(rows[0]), level, values)
         if first is not None:
             i, level, values = first
