@@ -78,7 +78,8 @@ Integration: fixed steps, the sample intervals themselves, each split into
   Runge-Kutta, 4 forward-dynamics calls per substep; default) or
   semi_implicit_euler (1st order, qd first then q, 1 call per substep), the
   torque held. Forward dynamics solves M(q) qdd = tau - C(q,qd) qd - N(q) by
-  Cholesky. A state that becomes non-finite is an error (use more substeps).
+  Cholesky. A state that becomes non-finite is an error (the step is too
+  large: use more substeps; or the torque or the state is too large).
 Output CSV (stdout, or OUT.csv written atomically with -o): the input format
   of `urdfdyn inverse`, one row per input row: t (its cells copied exactly as
   written), then q_J, qd_J, qdd_J for every coordinate in model order, each
