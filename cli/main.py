@@ -44,9 +44,13 @@ Output CSV (stdout, or OUT.csv written atomically with -o): header t (if the
   for every coordinate in model order: N*m for revolute and continuous joints,
   N for prismatic ones, each printed as Python's repr(float) (the shortest text
   that reads back to the same double).
+TRAJ.csv may be - (standard input) or a pipe such as <(cmd).
+-o: a regular file (or a new one) is written atomically; a symlink's target is
+  replaced; a device or FIFO (/dev/null, /dev/stdout) is written directly.
 Errors (exit status 2) are one line on stderr naming the file, the line (the
-  header is line 1) and the column or joint at fault; with -o nothing is
-  written (an existing OUT.csv stays untouched)."""
+  header is line 1) and the column or joint at fault, also for torques that
+  overflow on huge inputs; with -o nothing is written (an existing OUT.csv
+  stays untouched; a device or FIFO may get part of the output)."""
 
 
 FORWARD_CONTRACT = """\
@@ -74,7 +78,8 @@ Integration: fixed steps, the sample intervals themselves, each split into
   Runge-Kutta, 4 forward-dynamics calls per substep; default) or
   semi_implicit_euler (1st order, qd first then q, 1 call per substep), the
   torque held. Forward dynamics solves M(q) qdd = tau - C(q,qd) qd - N(q) by
-  Cholesky. A state that becomes non-finite is an error (use more substeps).
+  Cholesky. A state that becomes non-finite is an error (the step is too
+  large: use more substeps; or the torque or the state is too large).
 Output CSV (stdout, or OUT.csv written atomically with -o): the input format
   of `urdfdyn inverse`, one row per input row: t (its cells copied exactly as
   written), then q_J, qd_J, qdd_J for every coordinate in model order, each
