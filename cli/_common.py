@@ -7,6 +7,8 @@ import os
 import sys
 import time
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any, TextIO
 
 
@@ -61,6 +63,23 @@ def output_option(path: str | None) -> str | None:
     if path is not None and path.strip() == "":
         raise CliError("-o/--output: the file name is empty")
     return path
+
+
+@contextmanager
+def reported_errors(output: str | None) -> Iterator[None]:
+    """Library and file errors inside the block become one-line :class:`CliError`s naming
+    the file (``output``, or stdout, when the error names none); a broken pipe passes."""
+    from urdfdyn.errors import UrdfdynError
+
+    try:
+        yield
+    except UrdfdynError as e:
+        raise CliError(str(e)) from None
+    except BrokenPipeError:
+        raise
+    except OSError as e:
+        where = output if output is not None else "<stdout>"
+        raise CliError(f"{e.filename or where}: {e.strerror or e}") from None
 
 
 def first_non_finite(values: Any) -> int | None:

@@ -19,6 +19,7 @@ from ._common import (
     load_model,
     note,
     output_option,
+    reported_errors,
     use_utf8,
 )
 
@@ -104,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
     qd0 = parse_state(args.qd0, model, "--qd0")
     q0_arr = np.asarray(q0, dtype=float)
     qd0_arr = np.zeros(model.nq) if qd0 is None else np.asarray(qd0, dtype=float)
-    try:
+    with reported_errors(args.output):
         # The whole table is read (and checked) before anything is integrated or written.
         torques = trajectory.read_torques(args.torques, model)
         layout = torques.layout
@@ -155,13 +156,6 @@ def run(args: argparse.Namespace) -> int:
                     break
             if args.output is None:
                 out.flush()
-    except UrdfdynError as e:
-        raise CliError(str(e)) from None
-    except BrokenPipeError:
-        raise
-    except OSError as e:
-        where = args.output if args.output is not None else "<stdout>"
-        raise CliError(f"{e.filename or where}: {e.strerror or e}") from None
     if progress is not None:
         progress.close()
     return 0

@@ -19,6 +19,7 @@ from ._common import (
     load_model,
     note,
     output_option,
+    reported_errors,
     use_utf8,
 )
 
@@ -30,7 +31,6 @@ def run(args: argparse.Namespace) -> int:
 
     import urdfdyn
     from urdfdyn import trajectory
-    from urdfdyn.errors import UrdfdynError
 
     gravity = finite_vector(args.gravity, "--gravity")
     output_option(args.output)
@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
         return _run_closed_chain(args, model, chunk_rows, kwargs)
     if args.with_motion:
         raise CliError("--with-motion: only with --constraints")
-    try:
+    with reported_errors(args.output):
         layout = trajectory.read_columns(args.traj, model)
         if layout.ignored:
             names = ", ".join(repr(c) for c in layout.ignored)
@@ -80,13 +80,6 @@ def run(args: argparse.Namespace) -> int:
                     progress.update(rows, chunk.bytes_done)
             if args.output is None:
                 out.flush()
-    except UrdfdynError as e:
-        raise CliError(str(e)) from None
-    except BrokenPipeError:
-        raise
-    except OSError as e:
-        where = args.output if args.output is not None else "<stdout>"
-        raise CliError(f"{e.filename or where}: {e.strerror or e}") from None
     if progress is not None:
         progress.close()
     return 0
@@ -130,7 +123,7 @@ def _run_closed_chain(
         chain = closed_chain.load_closed_chain(args.constraints, model)
     except UrdfdynError as e:
         raise CliError(str(e)) from None
-    try:
+    with reported_errors(args.output):
         view = _IndependentColumns(model, chain, args.constraints)
         layout = trajectory.read_columns(args.traj, view)
         if layout.ignored:
@@ -176,13 +169,6 @@ def _run_closed_chain(
                     progress.update(rows, chunk.bytes_done)
             if args.output is None:
                 out.flush()
-    except UrdfdynError as e:
-        raise CliError(str(e)) from None
-    except BrokenPipeError:
-        raise
-    except OSError as e:
-        where = args.output if args.output is not None else "<stdout>"
-        raise CliError(f"{e.filename or where}: {e.strerror or e}") from None
     if progress is not None:
         progress.close()
     return 0
