@@ -89,15 +89,15 @@ class CoriolisConstants:
     about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless
     body); ``revolute`` (n,), ``prismatic`` the indices of the prismatic joints, ``turning``
     one past the last revolute joint (the joints from it on have w = 0),
-    ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,); ``lower_index`` the flat
-    indices of the entries (i, j) of an n × n matrix where j strictly carries i
-    (:func:`~urdfdyn.kinematics.ancestry`), ``unrelated_index`` those where neither carries
+    ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,); ``lower_mask`` (n, n)
+    true at the entries (i, j) where j strictly carries i
+    (:func:`~urdfdyn.kinematics.ancestry`), ``unrelated_mask`` where neither carries
     the other; ``primary`` (nq,) the joint of each coordinate (``primary_first``: 0..nq−1),
     ``mimic`` (joint, its coordinate's joint, multiplier) of every coupled mimic joint;
     ``leaf_mimic``: every mimic joint a leaf beside its coordinate's joint (a leaf too), the
     coordinates' joints first with multiplier 1, so the pairs are taken on the merged joints
-    ``merged_joints`` with the flat indices ``merged_lower_index``, ``merged_unrelated_index``
-    of an nq × nq matrix."""
+    ``merged_joints`` with the masks ``merged_lower_mask``, ``merged_unrelated_mask``
+    (nq, nq)."""
 
     R_home: Array
     p_home: Array
@@ -111,16 +111,16 @@ class CoriolisConstants:
     prismatic: NDArray[np.int64]
     composite_mass: Array
     parent: NDArray[np.int64]
-    lower_index: NDArray[np.int64]
-    unrelated_index: NDArray[np.int64]
+    lower_mask: NDArray[np.bool_]
+    unrelated_mask: NDArray[np.bool_]
     primary: NDArray[np.int64]
     primary_first: bool
     mimic: tuple[tuple[int, int, float], ...]
     turning: int
     leaf_mimic: bool
     merged_joints: tuple[int, ...]
-    merged_lower_index: NDArray[np.int64]
-    merged_unrelated_index: NDArray[np.int64]
+    merged_lower_mask: NDArray[np.bool_]
+    merged_unrelated_mask: NDArray[np.bool_]
 
 
 _CONSTANTS: WeakKeyDictionary[Model, CoriolisConstants] = WeakKeyDictionary()
@@ -198,16 +198,16 @@ def constants(model: Model) -> CoriolisConstants:
         np.flatnonzero(~revolute),
         composite_mass,
         model.joint_parent,
-        np.flatnonzero(strict_below),
-        np.flatnonzero(~(carries | carries.T)),
+        strict_below,
+        ~(carries | carries.T),
         primary,
         bool(np.array_equal(primary, np.arange(model.nq))),
         mimic,
         int(np.flatnonzero(revolute)[-1]) + 1 if revolute.any() else 0,
         leaf_mimic,
         tuple(sorted({a for _, a, _ in mimic})),
-        np.flatnonzero((carries_q & ~np.eye(model.nq, dtype=bool)).T),
-        np.flatnonzero(~(carries_q | carries_q.T)),
+        (carries_q & ~np.eye(model.nq, dtype=bool)).T,
+        ~(carries_q | carries_q.T),
     )
     _CONSTANTS[model] = result
     return result
@@ -240,7 +240,7 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
             if cc.mimic and not cc.leaf_mimic:
                 # Sᵀ C_θ S: each mimic joint's row, then column, added (× multiplier) to its
                 # coordinate's; then the coordinates' rows and columns.
-                C_theta = _pairs(cc, work, b, cc.lower_index, cc.unrelated_index, work["C"][:b])
+                C_theta = _pairs(cc, work, b, cc.lower_mask, cc.unrelated_mask, work["C"][:b])
                 for j, a, multiplier in cc.mimic:
                     C_theta[:, a] += multiplier * C_theta[:, j]
                 for j, a, multiplier in cc.mimic:
@@ -252,7 +252,7 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
             elif cc.mimic:
                 _leaf_mimic_pairs(cc, work, b, C[rows])
             else:
-                _pairs(cc, work, b, cc.lower_index, cc.unrelated_index, C[rows])
+                _pairs(cc, work, b, cc.lower_mask, cc.unrelated_mask, C[rows])
     finally:
         _keep_working_arrays(cc, W, work)
     return C
@@ -548,15 +548,15 @@ def _pairs(
     cc: CoriolisConstants,
     work: dict[str, Array],
     b: int,
-    lower_index: NDArray[np.int64],
-    unrelated_index: NDArray[np.int64],
+    lower_mask: NDArray[np.bool_],
+    unrelated_mask: NDArray[np.bool_],
     out: Array,
     k: int | None = None,
 ) -> Array:
     """The pairs of the first b samples of a chunk (:func:`_chunk` done) into ``out`` (b, k, k),
-    over the first k joints (all by default), entries by flat index (k × k): i carrying j:
-    C_ij = Sᵢ·Fⱼ and C_ji = (Pⱼ, Gⱼ)·(Ṡᵢ, wᵢ) (``lower_index``: (j, i)); zero between
-    branches (``unrelated_index``)."""
+    over the first k joints (all by default), entries by mask (k × k): i carrying j:
+    C_ij = Sᵢ·Fⱼ and C_ji = (Pⱼ, Gⱼ)·(Ṡᵢ, wᵢ) (``lower_mask``: (j, i)); zero between
+    branches (``unrelated_mask``)."""
     k = len(cc.parent) if k is None else k
     S, F, Sd, PG = (work[name][:, :k, :b] for name in ("S", "F", "Sd", "PG"))
     # As b products of (k × 6)(6 × k) and (k × 9)(9 × k) matrices, which leave the samples
@@ -564,11 +564,11 @@ def _pairs(
     C = np.matmul(S.transpose(2, 1, 0), F.transpose(2, 0, 1), out=out)
     lower = work["lower"].reshape(-1)[: b * k * k].reshape(b, k, k)
     np.matmul(PG.transpose(2, 1, 0), Sd.transpose(2, 0, 1), out=lower)
-    # Entries taken from the lower products, then zeros between branches, by flat index.
-    C_flat = C.reshape(b, k * k)
-    C_flat[:, lower_index] = lower.reshape(b, k * k)[:, lower_index]
-    if unrelated_index.size:
-        C_flat[:, unrelated_index] = 0.0
+    # Entries taken from the lower products, then zeros between branches, by mask (a masked
+    # copy costs about half a gather and scatter by flat index).
+    np.copyto(C, lower, where=lower_mask)
+    if unrelated_mask.any():
+        np.copyto(C, 0.0, where=unrelated_mask)
     return C
 
 
@@ -591,7 +591,7 @@ def _leaf_mimic_pairs(cc: CoriolisConstants, work: dict[str, Array], b: int, out
     for j, a, multiplier in cc.mimic:
         F[:, a] += multiplier * F[:, j]
         PG[:, a] += multiplier * PG[:, j]
-    C = _pairs(cc, work, b, cc.merged_lower_index, cc.merged_unrelated_index, out, nq)
+    C = _pairs(cc, work, b, cc.merged_lower_mask, cc.merged_unrelated_mask, out, nq)
     for row, a in enumerate(cc.merged_joints):
         C[:, a, a] = diagonal[row]
     return C
