@@ -89,15 +89,16 @@ class CoriolisConstants:
     about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless
     body); ``revolute`` (n,), ``prismatic`` the indices of the prismatic joints, ``turning``
     one past the last revolute joint (the joints from it on have w = 0),
-    ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,); ``lower_mask`` (n, n)
-    true at the entries (i, j) where j strictly carries i
-    (:func:`~urdfdyn.kinematics.ancestry`), ``unrelated_mask`` where neither carries
-    the other; ``primary`` (nq,) the joint of each coordinate (``primary_first``: 0..nq−1),
+    ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,); ``lower_runs`` the entries
+    (i, j) of an n × n matrix where j strictly carries i
+    (:func:`~urdfdyn.kinematics.ancestry`), ``unrelated_runs`` those where neither carries
+    the other, as runs (row, first column, one past the last) along the rows;
+    ``primary`` (nq,) the joint of each coordinate (``primary_first``: 0..nq−1),
     ``mimic`` (joint, its coordinate's joint, multiplier) of every coupled mimic joint;
     ``leaf_mimic``: every mimic joint a leaf beside its coordinate's joint (a leaf too), the
     coordinates' joints first with multiplier 1, so the pairs are taken on the merged joints
-    ``merged_joints`` with the masks ``merged_lower_mask``, ``merged_unrelated_mask``
-    (nq, nq)."""
+    ``merged_joints`` with the runs ``merged_lower_runs``, ``merged_unrelated_runs``
+    of an nq × nq matrix."""
 
     R_home: Array
     p_home: Array
@@ -111,16 +112,16 @@ class CoriolisConstants:
     prismatic: NDArray[np.int64]
     composite_mass: Array
     parent: NDArray[np.int64]
-    lower_mask: NDArray[np.bool_]
-    unrelated_mask: NDArray[np.bool_]
+    lower_runs: tuple[tuple[int, int, int], ...]
+    unrelated_runs: tuple[tuple[int, int, int], ...]
     primary: NDArray[np.int64]
     primary_first: bool
     mimic: tuple[tuple[int, int, float], ...]
     turning: int
     leaf_mimic: bool
     merged_joints: tuple[int, ...]
-    merged_lower_mask: NDArray[np.bool_]
-    merged_unrelated_mask: NDArray[np.bool_]
+    merged_lower_runs: tuple[tuple[int, int, int], ...]
+    merged_unrelated_runs: tuple[tuple[int, int, int], ...]
 
 
 _CONSTANTS: WeakKeyDictionary[Model, CoriolisConstants] = WeakKeyDictionary()
@@ -132,6 +133,16 @@ def _turn_z_to(a: Array) -> Array:
     x = np.cross(other, a)
     x /= np.linalg.norm(x)
     return np.column_stack([x, np.cross(a, x), a])
+
+
+def _runs(mask: NDArray[np.bool_]) -> tuple[tuple[int, int, int], ...]:
+    """The true entries of a square mask as runs (row, first column, one past the last)."""
+    runs = []
+    for row, entries in enumerate(mask):
+        # Edges of the runs: where the row turns true (starts) and false (stops).
+        edges = np.flatnonzero(np.diff(np.concatenate([[False], entries, [False]]).astype(int)))
+        runs += [(row, int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    return tuple(runs)
 
 
 def constants(model: Model) -> CoriolisConstants:
@@ -198,16 +209,16 @@ def constants(model: Model) -> CoriolisConstants:
         np.flatnonzero(~revolute),
         composite_mass,
         model.joint_parent,
-        strict_below,
-        ~(carries | carries.T),
+        _runs(strict_below),
+        _runs(~(carries | carries.T)),
         primary,
         bool(np.array_equal(primary, np.arange(model.nq))),
         mimic,
         int(np.flatnonzero(revolute)[-1]) + 1 if revolute.any() else 0,
         leaf_mimic,
         tuple(sorted({a for _, a, _ in mimic})),
-        (carries_q & ~np.eye(model.nq, dtype=bool)).T,
-        ~(carries_q | carries_q.T),
+        _runs((carries_q & ~np.eye(model.nq, dtype=bool)).T),
+        _runs(~(carries_q | carries_q.T)),
     )
     _CONSTANTS[model] = result
     return result
@@ -240,7 +251,7 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
             if cc.mimic and not cc.leaf_mimic:
                 # Sᵀ C_θ S: each mimic joint's row, then column, added (× multiplier) to its
                 # coordinate's; then the coordinates' rows and columns.
-                C_theta = _pairs(cc, work, b, cc.lower_mask, cc.unrelated_mask, work["C"][:b])
+                C_theta = _pairs(cc, work, b, cc.lower_runs, cc.unrelated_runs, work["C"][:b])
                 for j, a, multiplier in cc.mimic:
                     C_theta[:, a] += multiplier * C_theta[:, j]
                 for j, a, multiplier in cc.mimic:
@@ -252,7 +263,7 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
             elif cc.mimic:
                 _leaf_mimic_pairs(cc, work, b, C[rows])
             else:
-                _pairs(cc, work, b, cc.lower_mask, cc.unrelated_mask, C[rows])
+                _pairs(cc, work, b, cc.lower_runs, cc.unrelated_runs, C[rows])
     finally:
         _keep_working_arrays(cc, W, work)
     return C
@@ -548,15 +559,15 @@ def _pairs(
     cc: CoriolisConstants,
     work: dict[str, Array],
     b: int,
-    lower_mask: NDArray[np.bool_],
-    unrelated_mask: NDArray[np.bool_],
+    lower_runs: tuple[tuple[int, int, int], ...],
+    unrelated_runs: tuple[tuple[int, int, int], ...],
     out: Array,
     k: int | None = None,
 ) -> Array:
     """The pairs of the first b samples of a chunk (:func:`_chunk` done) into ``out`` (b, k, k),
-    over the first k joints (all by default), entries by mask (k × k): i carrying j:
-    C_ij = Sᵢ·Fⱼ and C_ji = (Pⱼ, Gⱼ)·(Ṡᵢ, wᵢ) (``lower_mask``: (j, i)); zero between
-    branches (``unrelated_mask``)."""
+    over the first k joints (all by default), entries by runs along the rows (k × k): i carrying j:
+    C_ij = Sᵢ·Fⱼ and C_ji = (Pⱼ, Gⱼ)·(Ṡᵢ, wᵢ) (``lower_runs``: (j, i)); zero between
+    branches (``unrelated_runs``)."""
     k = len(cc.parent) if k is None else k
     S, F, Sd, PG = (work[name][:, :k, :b] for name in ("S", "F", "Sd", "PG"))
     # As b products of (k × 6)(6 × k) and (k × 9)(9 × k) matrices, which leave the samples
@@ -564,11 +575,12 @@ def _pairs(
     C = np.matmul(S.transpose(2, 1, 0), F.transpose(2, 0, 1), out=out)
     lower = work["lower"].reshape(-1)[: b * k * k].reshape(b, k, k)
     np.matmul(PG.transpose(2, 1, 0), Sd.transpose(2, 0, 1), out=lower)
-    # Entries taken from the lower products, then zeros between branches, by mask (a masked
-    # copy costs about half a gather and scatter by flat index).
-    np.copyto(C, lower, where=lower_mask)
-    if unrelated_mask.any():
-        np.copyto(C, 0.0, where=unrelated_mask)
+    # Entries taken from the lower products, then zeros between branches, a run of columns
+    # of a row at a time (half the cost of a masked copy, a quarter of a gather and scatter).
+    for row, first, stop in lower_runs:
+        C[:, row, first:stop] = lower[:, row, first:stop]
+    for row, first, stop in unrelated_runs:
+        C[:, row, first:stop] = 0.0
     return C
 
 
@@ -591,7 +603,7 @@ def _leaf_mimic_pairs(cc: CoriolisConstants, work: dict[str, Array], b: int, out
     for j, a, multiplier in cc.mimic:
         F[:, a] += multiplier * F[:, j]
         PG[:, a] += multiplier * PG[:, j]
-    C = _pairs(cc, work, b, cc.merged_lower_mask, cc.merged_unrelated_mask, out, nq)
+    C = _pairs(cc, work, b, cc.merged_lower_runs, cc.merged_unrelated_runs, out, nq)
     for row, a in enumerate(cc.merged_joints):
         C[:, a, a] = diagonal[row]
     return C
