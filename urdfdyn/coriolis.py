@@ -98,7 +98,8 @@ class CoriolisConstants:
     ``leaf_mimic``: every mimic joint a leaf beside its coordinate's joint (a leaf too), the
     coordinates' joints first with multiplier 1, so the pairs are taken on the merged joints
     ``merged_joints`` with the runs ``merged_lower_runs``, ``merged_unrelated_runs``
-    of an nq × nq matrix."""
+    of an nq × nq matrix; θ = K q + ``offset`` (n,) (None if zero) with K the
+    ``coordinate_matrix`` (n, nq)."""
 
     R_home: Array
     p_home: Array
@@ -122,6 +123,8 @@ class CoriolisConstants:
     merged_joints: tuple[int, ...]
     merged_lower_runs: tuple[tuple[int, int, int], ...]
     merged_unrelated_runs: tuple[tuple[int, int, int], ...]
+    coordinate_matrix: Array
+    offset: Array | None
 
 
 _CONSTANTS: WeakKeyDictionary[Model, CoriolisConstants] = WeakKeyDictionary()
@@ -219,6 +222,8 @@ def constants(model: Model) -> CoriolisConstants:
         tuple(sorted({a for _, a, _ in mimic})),
         _runs((carries_q & ~np.eye(model.nq, dtype=bool)).T),
         _runs(~(carries_q | carries_q.T)),
+        model.coordinate_matrix,
+        model.joint_offset.copy() if np.any(model.joint_offset) else None,
     )
     _CONSTANTS[model] = result
     return result
@@ -242,8 +247,12 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
         for start in range(0, N, chunk):
             rows = slice(start, min(start + chunk, N))
             b = rows.stop - rows.start
-            theta[:, :b] = model.joint_positions(q[rows]).T
-            theta_d[:, :b] = model.joint_rates(qd[rows]).T
+            # θ = K q + offset and θ̇ = K q̇ (:meth:`~urdfdyn.model.Model.joint_positions`) as
+            # one product each, joints first (K's entries multiply exactly: 0, 1, multipliers).
+            np.matmul(cc.coordinate_matrix, q[rows].T, out=theta[:, :b])
+            if cc.offset is not None:
+                theta[:, :b] += cc.offset[:, None]
+            np.matmul(cc.coordinate_matrix, qd[rows].T, out=theta_d[:, :b])
             if b < W:
                 theta[:, b:] = 0.0
                 theta_d[:, b:] = 0.0
