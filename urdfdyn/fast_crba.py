@@ -131,6 +131,9 @@ class CrbaModel:
     after the turn or slide, on the extended wrench rows. ``W_own`` (n, 6, 25): Fᵢ = Icᵢ ξᵢ
     in the parent frame, from the extended rows Y of Icᵢ (a slide: from p, columns 0..9,
     before it slides; it leaves Fᵢ = (m e_z, ·) as it is).
+    ``W_leaf_inertia`` (n, 10, 5), ``W_leaf_own`` (n, 6, 5): the same two for a leaf, whose
+    Icᵢ is its constant body inertia, so that its extended rows are linear in the 5 rows
+    z = (cos θ, sin θ, cos 2θ, sin 2θ, 1) (a slide: z = (d, d², 0, 0, 1)).
     ``revolute``, ``parent``, ``end`` (the subtree of i is i..end[i]−1), ``depth``, ``leaf``
     (no children) (n,);
     ``primary`` (nq,): the joint of each coordinate; ``mimic``: (joint, coordinate's joint,
@@ -142,6 +145,8 @@ class CrbaModel:
     W_inertia: Array
     W_wrench: Array
     W_own: Array
+    W_leaf_inertia: Array
+    W_leaf_own: Array
     revolute: NDArray[np.bool_]
     parent: NDArray[np.int64]
     end: NDArray[np.int64]
@@ -251,11 +256,32 @@ def crba_model(model: Model) -> CrbaModel:
     W_own = np.zeros((n, 6, 25))
     W_own[revolute] = W_wrench[revolute] @ _F_TURN_EXTENDED
     W_own[~revolute, :, :10] = XT[~revolute] @ _F_SLIDE
+    # A leaf's extended rows Y = E z from its constant body inertia p: (p, c p[0:4], s p[0:4],
+    # c2 p[4:7], s2 p[4:7], 1) for a turn; for a slide by d, (p + d a + d² b, 0, 1) (a, b: the
+    # coefficients of _translate_inertia).
+    E = np.zeros((n, 25, 5))
+    for i in range(n):
+        p_i = inertia[i]
+        E[i, :10, 4] = p_i
+        E[i, 24, 4] = 1.0
+        if revolute[i]:
+            E[i, 10:14, 0], E[i, 14:18, 1] = p_i[0:4], p_i[0:4]
+            E[i, 18:21, 2], E[i, 21:24, 3] = p_i[4:7], p_i[4:7]
+        else:
+            E[i, [IXX, IYY, IXZ, IYZ, HZ], 0] = (
+                2.0 * p_i[HZ], 2.0 * p_i[HZ], -p_i[HX], -p_i[HY], p_i[M_]
+            )
+            E[i, [IXX, IYY], 1] = p_i[M_]
+    # A slide's Fᵢ reads p before it slides: the constant column only.
+    E_own = np.where(revolute[:, None, None], E, 0.0)
+    E_own[~revolute, :10, 4] = inertia[~revolute]
     result = CrbaModel(
         inertia=inertia,
         W_inertia=P25 @ motion,
         W_wrench=W_wrench,
         W_own=W_own,
+        W_leaf_inertia=P25 @ motion @ E,
+        W_leaf_own=W_own @ E_own,
         revolute=revolute,
         parent=parent,
         end=end,
@@ -404,7 +430,7 @@ def joint_mass_matrix(
     upper triangle alone."""
     n, B = theta.shape
     if scratch is None or B not in scratch:
-        work = (_rows((2, 2, n), B), _rows((n, 25), B), _rows((2, 14), n * B))
+        work = (_rows((n, 5), B), _rows((n, 25), B), _rows((2, 14), n * B))
         if scratch is not None:
             scratch[B] = work
     trig, Ic, F_rows = work if scratch is None else scratch[B]
@@ -413,16 +439,24 @@ def joint_mass_matrix(
     t = np.tan(0.5 * theta)
     t_sq = t * t
     inv = 1.0 / (1.0 + t_sq)
-    c, s = trig[0, 0], trig[0, 1]
+    # trig[i] (5, B): z = (cos θ, sin θ, cos 2θ, sin 2θ, 1) of joint i.
+    c, s = trig[:, 0], trig[:, 1]
     np.multiply(1.0 - t_sq, inv, out=c)
     np.multiply(2.0 * t, inv, out=s)
     # cos 2θ, sin 2θ for the rotational inertias.
-    np.multiply(c - s, c + s, out=trig[1, 0])
-    np.multiply(2.0 * c, s, out=trig[1, 1])
+    np.multiply(c - s, c + s, out=trig[:, 2])
+    np.multiply(2.0 * c, s, out=trig[:, 3])
+    trig[:, 4] = 1.0
+    # A sliding leaf's z = (d, d², 0, 0, 1).
+    sliding_leaf = np.flatnonzero(K.leaf & ~K.revolute)
+    if len(sliding_leaf):
+        d = theta[sliding_leaf]
+        trig[sliding_leaf, 0] = d
+        trig[sliding_leaf, 1] = d * d
+        trig[sliding_leaf, 2:4] = 0.0
     # Ic[i] (25, B): extended rows of the composite inertia: parameters (0..9), turn products
-    # (10..23), 1 (24). Leaves start from their own body; parents are written by a child.
+    # (10..23), 1 (24). Parents are written by a child; leaves are their constant body.
     Ic[:, 24] = 1.0
-    Ic[K.leaf, :10] = K.inertia[K.leaf, :, None]
     # F[d % 2][:, j] (14, B): Fⱼ = Icⱼ ξⱼ (rows 0..5) in the frame of the joint being processed
     # (at depth d), and the turn products (6..13); the parent's frame is the other buffer.
     F = F_rows.reshape(2, 14, n, B)
@@ -431,6 +465,17 @@ def joint_mass_matrix(
         Ici, Fd = Ic[i], F[K.depth[i] % 2]
         # M_ii = ξᵢᵀ Icᵢ ξᵢ (Izz, or m for a slide); M_ij = ξᵢᵀ F_j for j below i in its
         # subtree (every F_j now in the frame of i).
+        if K.leaf[i]:
+            M[i, i] = K.inertia[i, IZZ if K.revolute[i] else M_]
+            if p < 0:
+                continue
+            # A leaf's Fᵢ in the parent frame and its Ic_λ share, linear in z.
+            np.matmul(K.W_leaf_own[i], trig[i], out=F[1 - K.depth[i] % 2][:6, i])
+            if K.first[i]:
+                np.matmul(K.W_leaf_inertia[i], trig[i], out=Ic[p, :10])
+            else:
+                Ic[p, :10] += K.W_leaf_inertia[i] @ trig[i]
+            continue
         np.copyto(M[i, i], Ici[IZZ if K.revolute[i] else M_])
         if e > i + 1:
             row = Fd[TZ if K.revolute[i] else FZ, i + 1 : e]
@@ -442,8 +487,8 @@ def joint_mass_matrix(
         Fp = F[1 - K.depth[i] % 2]
         # Fᵢ = Icᵢ ξᵢ straight to the parent frame, from the turn products of Icᵢ.
         if K.revolute[i]:
-            np.multiply(Ici[None, 0:4], trig[0, :, i, None, :], out=Ici[10:18].reshape(2, 4, B))
-            np.multiply(Ici[None, 4:7], trig[1, :, i, None, :], out=Ici[18:24].reshape(2, 3, B))
+            np.multiply(Ici[None, 0:4], trig[i, 0:2, None, :], out=Ici[10:18].reshape(2, 4, B))
+            np.multiply(Ici[None, 4:7], trig[i, 2:4, None, :], out=Ici[18:24].reshape(2, 3, B))
             np.matmul(K.W_own[i], Ici, out=Fp[:6, i])
         else:
             np.matmul(K.W_own[i, :, :10], Ici[:10], out=Fp[:6, i])
@@ -453,7 +498,7 @@ def joint_mass_matrix(
         if e > i + 1:
             Fs = Fd[:, i + 1 : e]
             if K.revolute[i]:
-                cs = trig[0, :, i, None, None, :]
+                cs = trig[i, 0:2, None, None, :]
                 np.multiply(Fs[None, :4], cs, out=Fs[6:14].reshape(2, 4, e - i - 1, B))
             else:
                 np.multiply(Fs[:4], theta[i], out=Fs[6:10])
