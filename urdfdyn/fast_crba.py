@@ -14,6 +14,9 @@ by the CRBA in the aligned joint frames C'ᵢ, where every joint axis is z:
    cos 2θ · p[4:7], sin 2θ · p[4:7], 1), so the whole step is 14 elementwise products and
    one constant (10, 25) matrix product over the batch (the 1 adds the parent's own body).
    From the leaves: Ic_λ(i) += T_i(Icᵢ). A prismatic joint slides its inertia elementwise.
+   A leaf's Icᵢ is its constant body inertia, so its extended rows are a constant (25, 5)
+   matrix times z = (cos θ, sin θ, cos 2θ, sin 2θ, 1) (a slide by d: (d, d², 0, 0, 1)), and
+   its share of Ic_λ(i) and its column Fᵢ are one (10, 5) and one (6, 5) product.
 2. **Joint-space columns by subtree.** Fⱼ = Icⱼ ξⱼ (a column of Icⱼ, linear in p because
    ξⱼ = e_z, so written straight into the parent frame from the extended rows of Icⱼ; M_jj
    is Izz, or m) is carried up through the ancestors i of j (F ← Adᵀ_{g⁻¹} F, likewise the
@@ -268,9 +271,8 @@ def crba_model(model: Model) -> CrbaModel:
             E[i, 10:14, 0], E[i, 14:18, 1] = p_i[0:4], p_i[0:4]
             E[i, 18:21, 2], E[i, 21:24, 3] = p_i[4:7], p_i[4:7]
         else:
-            E[i, [IXX, IYY, IXZ, IYZ, HZ], 0] = (
-                2.0 * p_i[HZ], 2.0 * p_i[HZ], -p_i[HX], -p_i[HY], p_i[M_]
-            )
+            linear = (2.0 * p_i[HZ], 2.0 * p_i[HZ], -p_i[HX], -p_i[HY], p_i[M_])
+            E[i, [IXX, IYY, IXZ, IYZ, HZ], 0] = linear
             E[i, [IXX, IYY], 1] = p_i[M_]
     # A slide's Fᵢ reads p before it slides: the constant column only.
     E_own = np.where(revolute[:, None, None], E, 0.0)
