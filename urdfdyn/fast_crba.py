@@ -57,9 +57,10 @@ CHUNK = 1024
 """Most samples per chunk: every matrix product (at most 10 × 25 × CHUNK multiply-adds)
 stays below OpenBLAS's threading threshold (2.6e5), so no threads are started."""
 
-CHUNK_ENTRIES = 16384
-"""Joints × samples per chunk: trees beyond 16 joints take smaller chunks, so that the
-(14, n, B) column buffers and the (n, n, B) block stay in cache (Talos: 512)."""
+CHUNK_ENTRIES = 24576
+"""Joints × samples per chunk: trees beyond 24 joints take smaller chunks, so that the
+(14, n, B) column buffers and the (n, n, B) block stay near the cache (Talos: 768, measured
+5 % faster than 512 and 1024)."""
 
 _WIDTH = 8
 """The working width of a chunk is a multiple of this many samples."""
