@@ -15,8 +15,9 @@ Same equations as :func:`urdfdyn.dynamics.joint_forces`, four changes of arrange
    V̇ so that Fᵢ = [Cᵢ | Mᵢ] [ωV; V̇ᵢ] is one product; the backward step Adᵀ of every child
    plus the rotation's P and Q rows is one product per joint. cos θ and sin θ come from
    tan(θ/2) (numpy vectorizes tan, not cos and sin).
-4. **Chunks.** Samples are processed in chunks of ``CHUNK`` so that the working set stays in
-   cache and memory stays flat whatever N is.
+4. **Chunks.** Samples are processed in chunks of about ``CHUNK`` (N split into equal
+   widths, :func:`_chunk_size`) so that the working set stays in cache and memory stays flat
+   whatever N is.
 
 Joint forces are invariant under the change of frame (τᵢ = ξᵢᵀ Fᵢ in any frame), so the
 result equals the plain recursion to rounding; tests check that on every robot.
@@ -253,10 +254,11 @@ _LAST_ROWS = threading.local()
 
 
 def _rows(am: AlignedModel, size: int) -> _Rows:
-    """The arrays for chunks of ``size`` samples of ``am``: the last ones this thread used if
-    they fit (touching fresh pages costs about as much as computing a chunk), else new ones."""
+    """Arrays for chunks of up to ``size`` samples of ``am``: the last ones this thread used if
+    they are wide enough (touching fresh pages costs about as much as computing a chunk), else
+    new ones (kept for the next call)."""
     last = getattr(_LAST_ROWS, "value", None)
-    if last is not None and last[0] is am and last[1] == size:
+    if last is not None and last[0] is am and last[1] >= size:
         return last[2]
     rows = _Rows(am, size)
     _LAST_ROWS.value = (am, size, rows)
@@ -264,8 +266,12 @@ def _rows(am: AlignedModel, size: int) -> _Rows:
 
 
 def _chunk_size(N: int) -> int:
-    """Samples per chunk for N samples: ``CHUNK``, at most N, at least 1."""
-    return max(1, min(CHUNK, N))
+    """Samples per chunk for N samples: N split into round(N / ``CHUNK``) chunks of equal
+    width (a multiple of ``LANES``, the last one shorter), so that no call ends on a small
+    chunk, whose fixed cost (a few hundred numpy calls) is that of a full one; at most N
+    (rounded up to ``LANES``), at least 1."""
+    chunks = max(1, round(N / CHUNK))
+    return max(1, _padded(-(-N // chunks)))
 
 
 def _padded(b: int) -> int:
@@ -382,21 +388,24 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
     blocks, F, t = ws.blocks[..., :B], ws.F[:, :B], ws.t[..., :B]
     # V̇₀ = (−g, 0) in the block's rows (V₀ = 0)
     base = am.inputs @ Vd0
+    # the per-joint layout as Python ints (indexing numpy arrays by joint costs more)
+    parent, buffer, revolute = am.parent.tolist(), am.buffer.tolist(), am.revolute.tolist()
+    own_row, slot_row = am.own_row.tolist(), am.slot_row.tolist()
 
     # Forward recursion: Vᵢ = Ad_{g⁻¹} V_λ + ξ θ̇, V̇ᵢ = ξ θ̈ + Ad_{g⁻¹} V̇_λ − ad_{ξθ̇} Ad_{g⁻¹} V_λ,
     # with Ad_{g⁻¹} = Ad_{exp(ξθ)⁻¹} Ad_{H⁻¹}; then Fᵢ = Mᵢ V̇ᵢ − adᵀ_{Vᵢ} Mᵢ Vᵢ.
     for i in range(n):
-        p = am.parent[i]
-        Z = blocks[am.buffer[i]]
+        p = parent[i]
+        Z = blocks[buffer[i]]
         W = Z[18:38].reshape(2, 10, B)  # (V̇, V) × (twist rows, Q rows)
         # [P; Q] = [X; J X] (V̇_λ, V_λ), with V₀ = 0.
         if p < 0:
             W[0] = (am.forward[i] @ base)[:, None]
             W[1] = 0.0
         else:
-            parent_W = blocks[am.buffer[p]][18:38].reshape(2, 10, B)[:, 0:6]
+            parent_W = blocks[buffer[p]][18:38].reshape(2, 10, B)[:, 0:6]
             _product(am.forward[i], parent_W, W)
-        if am.revolute[i]:
+        if revolute[i]:
             # Ad_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (y, −x) on the xy rows P of V̇ and V.
             np.multiply(W[:, 0:4], c[i], out=W[:, 0:4])
             np.multiply(W[:, 6:10], s[i], out=W[:, 6:10])
@@ -418,18 +427,18 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
         # Products ω_k V_j (rows 0..17), then Fᵢ = [Cᵢ | Mᵢ] [ω_k V_j; V̇ᵢ].
         V = Z[28:34]
         np.multiply(V[0:5:2, None], V, out=Z[0:18].reshape(3, 6, B))
-        _product(am.force[i], Z[0:24], F[am.own_row[i] : am.own_row[i] + 6])
+        _product(am.force[i], Z[0:24], F[own_row[i] : own_row[i] + 6])
 
     # Backward recursion: τᵢ = ξᵢᵀ Fᵢ, F_λ += Adᵀ_{H⁻¹} Adᵀ_{exp(ξθ)⁻¹} Fᵢ. The slot of i in λ(i)
     # gets [I; E] Fᵢ with Fᵢ = [I | X̃ᵀ_c ...] (own F; children's slots), then the rotation.
     for i in reversed(range(n)):
         K = am.backward[i]
-        stack = F[am.own_row[i] : am.own_row[i] + K.shape[1]]
-        Y = F[am.slot_row[i] : am.slot_row[i] + K.shape[0]]
+        stack = F[own_row[i] : own_row[i] + K.shape[1]]
+        Y = F[slot_row[i] : slot_row[i] + K.shape[0]]
         _product(K, stack, Y)
-        if am.parent[i] < 0:
+        if parent[i] < 0:
             continue  # only τ (a z row, which the rotation leaves alone) is needed
-        if am.revolute[i]:
+        if revolute[i]:
             # Adᵀ_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (−y, x) on f and m.
             np.multiply(Y[0:4], c[i], out=Y[0:4])
             np.multiply(Y[6:10], s[i], out=Y[6:10])
