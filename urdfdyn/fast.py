@@ -315,7 +315,11 @@ def inverse_dynamics_aligned(
     Vd0 = np.asarray(base_acceleration, dtype=float)
     coordinate, multiplier = model.joint_coordinate, model.joint_multiplier[:, None]
     offset = model.joint_offset[:, None]
-    identity_map = np.array_equal(coordinate, np.arange(model.nq))
+    nq = model.nq
+    # The usual order: the first nq joints are the coordinates, mimic joints after them; their
+    # rows are then one transposing copy, and the mimic rows copies of rows already in cache
+    # (a gather from the transposed input costs twice as much).
+    own_first = np.array_equal(coordinate[:nq], np.arange(nq))
     unit, no_offset = bool(np.all(multiplier == 1.0)), not np.any(offset)
     # τ_q = Sᵀ τ: each coordinate's own joint force (rows), plus multiplier × the force of
     # every joint that mimics it.
@@ -334,8 +338,9 @@ def inverse_dynamics_aligned(
         # θ = m q + offset, θ̇ = m q̇, θ̈ = m q̈, as (n, b) rows.
         theta, theta_dd, theta_d = ws.theta[:, :b], ws.rates[:, 0, :b], ws.rates[:, 1, :b]
         for x, x_q in ((theta, q), (theta_d, qd), (theta_dd, qdd)):
-            if identity_map:
-                np.copyto(x, x_q[rows].T)
+            if own_first:
+                np.copyto(x[:nq], x_q[rows].T)
+                np.take(x[:nq], coordinate[nq:], axis=0, out=x[nq:])
             else:
                 np.take(x_q[rows].T, coordinate, axis=0, out=x)
             if not unit:
