@@ -43,10 +43,11 @@ from .spatial import ad, adjoint, inverse, pose
 
 Array = NDArray[np.float64]
 
-CHUNK = 1400
-"""Samples per chunk: enough that the per-call cost of numpy is small against the work, few
-enough that a chunk's rows stay in cache (measured on the Panda and Talos: 1000 to 1600 are
-within noise of each other, 512 is 25 % slower)."""
+CHUNK = 4096
+"""Samples per chunk (about): a chunk costs a fixed ~200 µs of numpy calls (about 15 per
+joint) plus its samples, so wider chunks amortize that, while the working set leaves L2 for
+L3 without a measurable loss (Panda, N = 1e4 and 1e5: 4096 to 5000 samples 10 to 15 % faster
+per sample than 1400; Talos reduced, 32 joints: 4096 about 8 % faster than 1400)."""
 
 SINGLE_THREAD_PRODUCT = 65536 * 4
 """OpenBLAS computes a matrix product m×k by k×n on one thread while m·n·k is at most this
