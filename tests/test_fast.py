@@ -254,3 +254,15 @@ def test_one_state_constants_are_cached_per_model_and_dropped_with_it(erd_dir):
     del model
     gc.collect()
     assert key not in fast_small._SMALL, "constants of a dead model are dropped"
+
+
+def test_chunks_are_equal_and_none_is_small():
+    # N is split into round(N / CHUNK) chunks of one width (a multiple of LANES), so that a
+    # call never ends on a small chunk whose fixed cost is that of a full one.
+    C = fast.CHUNK
+    for N in (1, 5, fast.LANES + 1, C - 1, C + 1, 2 * C + 3, 10**4, 10**5, 10**6 + 7):
+        size = fast._chunk_size(N)
+        widths = [min(size, N - start) for start in range(0, N, size)]
+        assert size % fast.LANES == 0, f"chunk width {size} at N = {N}"
+        assert len(widths) == max(1, round(N / fast.CHUNK)), f"chunk count at N = {N}"
+        assert min(widths) >= min(N, size // 2), f"last chunk {widths[-1]} of {size} at N = {N}"
