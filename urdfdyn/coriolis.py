@@ -62,6 +62,7 @@ from weakref import WeakKeyDictionary
 import numpy as np
 from numpy.typing import NDArray
 
+from .fast import rotation_taking_z_to
 from .kinematics import ancestry
 from .model import Model
 from .spatial import adjoint, pose
@@ -130,14 +131,6 @@ class CoriolisConstants:
 _CONSTANTS: WeakKeyDictionary[Model, CoriolisConstants] = WeakKeyDictionary()
 
 
-def _turn_z_to(a: Array) -> Array:
-    """A rotation R with R e_z = a (a unit)."""
-    other = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(other, a)
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(a, x), a])
-
-
 def _runs(mask: NDArray[np.bool_]) -> tuple[tuple[int, int, int], ...]:
     """The true entries of a square mask as runs (row, first column, one past the last)."""
     runs = []
@@ -156,7 +149,7 @@ def constants(model: Model) -> CoriolisConstants:
     revolute = np.array([j.type != "prismatic" for j in model.joints], dtype=bool)
     # The joint's axis a: ξ = (0, a) revolute, (a, 0) prismatic (through the frame origin).
     axes = np.where(revolute[:, None], model.joint_twist[:, 3:], model.joint_twist[:, :3])
-    R = [_turn_z_to(a / np.linalg.norm(a)) for a in axes]
+    R = [rotation_taking_z_to(a / np.linalg.norm(a)) for a in axes]
     R_home, p_home = np.empty((n, 3, 3)), np.empty((n, 3))
     mass, moment, inertia = np.empty(n), np.empty((n, 3)), np.empty((n, 3, 3))
     inverse_mass = np.empty(n)
@@ -180,14 +173,7 @@ def constants(model: Model) -> CoriolisConstants:
     strict_below = (carries & ~np.eye(n, dtype=bool)).T
     # The joint of each coordinate, and (joint, its coordinate's joint, multiplier) of every
     # coupled mimic joint.
-    coordinate = model.joint_coordinate
-    own = np.array([j.coordinate >= 0 for j in model.joints], dtype=bool)
-    primary = np.flatnonzero(own)
-    assert np.array_equal(coordinate[primary], np.arange(model.nq))
-    mimic = tuple(
-        (int(j), int(primary[coordinate[j]]), float(model.joint_multiplier[j]))
-        for j in np.flatnonzero(~own)
-    )
+    primary, mimic = model.coordinate_joint_indices, model.coupled_mimics
     # Every coupled mimic joint a leaf beside its coordinate's joint (itself a leaf, the
     # coordinates' joints first with multiplier 1): the pairs are taken on the merged joints.
     parent = model.joint_parent

@@ -107,7 +107,7 @@ class AlignedModel:
 _ALIGNED: WeakKeyDictionary[Model, AlignedModel] = WeakKeyDictionary()
 
 
-def _rotation_taking_z_to(a: Array) -> Array:
+def rotation_taking_z_to(a: Array) -> Array:
     """A rotation R with R e_z = a (a unit)."""
     z = np.array([0.0, 0.0, 1.0])
     helper = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
@@ -159,7 +159,7 @@ def aligned(model: Model) -> AlignedModel:
     n = model.n_joints
     parent = model.joint_parent
     revolute = np.array([j.type != "prismatic" for j in model.joints])
-    R = [_rotation_taking_z_to(j.axis) for j in model.joints]
+    R = [rotation_taking_z_to(j.axis) for j in model.joints]
     X = np.empty((n, 6, 6))
     M = np.empty((n, 6, 6))
     for i in range(n):

@@ -211,14 +211,7 @@ def crba_model(model: Model) -> CrbaModel:
             while k > i:
                 k = am.parent[k]
             assert k == i, "joints must be in depth-first order (contiguous subtrees)"
-    coordinate = model.joint_coordinate
-    own = np.array([j.coordinate >= 0 for j in model.joints], dtype=bool)
-    primary = np.flatnonzero(own)
-    assert np.array_equal(coordinate[primary], np.arange(model.nq))
-    mimic = tuple(
-        (int(j), int(primary[coordinate[j]]), float(model.joint_multiplier[j]))
-        for j in np.flatnonzero(~own)
-    )
+    primary, mimic = model.coordinate_joint_indices, model.coupled_mimics
     # Ad_{H⁻¹}ᵀ on wrenches, in the row order of the CRBA, after the joint's own motion.
     XT = np.swapaxes(am.X, -1, -2)[:, _WRENCH_ORDER][:, :, _WRENCH_ORDER]
     revolute = np.asarray(am.revolute, dtype=bool).reshape(n)

@@ -168,6 +168,22 @@ class Model:
         return S
 
     @property
+    def coordinate_joint_indices(self) -> NDArray[np.int64]:
+        """(nq,) the index of each coordinate's own joint (in q order)."""
+        return np.flatnonzero([j.coordinate >= 0 for j in self.joints])
+
+    @property
+    def coupled_mimics(self) -> tuple[tuple[int, int, float], ...]:
+        """(joint, the joint of the coordinate it follows, multiplier) of every coupled mimic
+        joint: θ_joint = multiplier · θ_that + offset."""
+        own = self.coordinate_joint_indices
+        return tuple(
+            (int(j), int(own[self.joint_coordinate[j]]), float(self.joint_multiplier[j]))
+            for j, joint in enumerate(self.joints)
+            if joint.coordinate < 0
+        )
+
+    @property
     def total_mass(self) -> float:
         """Mass of every link, the fixed base included."""
         return float(sum(link.mass for link in self.links))
