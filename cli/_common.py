@@ -8,7 +8,7 @@ import sys
 import time
 import warnings
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 from typing import Any, TextIO
 
 
@@ -63,6 +63,25 @@ def output_option(path: str | None) -> str | None:
     if path is not None and path.strip() == "":
         raise CliError("-o/--output: the file name is empty")
     return path
+
+
+def note_ignored(layout: Any) -> None:
+    """One line on stderr naming the CSV columns the command does not use, if any."""
+    if layout.ignored:
+        names = ", ".join(repr(c) for c in layout.ignored)
+        s = "s" if len(layout.ignored) > 1 else ""
+        note(f"{layout.path}: ignoring column{s} {names}")
+
+
+def output_sink(output: str | None) -> AbstractContextManager[TextIO]:
+    """Where the rows go: stdout (as UTF-8), or ``output`` written so that it appears only
+    complete (:func:`urdfdyn.trajectory.atomic_output`)."""
+    if output is None:
+        use_utf8(sys.stdout)
+        return nullcontext(sys.stdout)
+    from urdfdyn import trajectory
+
+    return trajectory.atomic_output(output)
 
 
 @contextmanager

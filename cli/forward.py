@@ -4,9 +4,7 @@ torque table from an initial state and write t, q, qd, qdd as ``urdfdyn inverse`
 from __future__ import annotations
 
 import argparse
-import contextlib
 import math
-import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -17,10 +15,10 @@ from ._common import (
     first_non_finite,
     input_size,
     load_model,
-    note,
+    note_ignored,
     output_option,
+    output_sink,
     reported_errors,
-    use_utf8,
 )
 
 BLOCK_ROWS = 1024
@@ -109,15 +107,8 @@ def run(args: argparse.Namespace) -> int:
         # The whole table is read (and checked) before anything is integrated or written.
         torques = trajectory.read_torques(args.torques, model)
         layout = torques.layout
-        if layout.ignored:
-            names = ", ".join(repr(c) for c in layout.ignored)
-            s = "s" if len(layout.ignored) > 1 else ""
-            note(f"{layout.path}: ignoring column{s} {names}")
-        if args.output is None:
-            use_utf8(sys.stdout)
-            sink: contextlib.AbstractContextManager = contextlib.nullcontext(sys.stdout)
-        else:
-            sink = trajectory.atomic_output(args.output)
+        note_ignored(layout)
+        sink = output_sink(args.output)
         size = input_size(args.torques)
         progress = Progress(size) if Progress.wanted() else None
         n = torques.n_rows

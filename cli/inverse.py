@@ -4,10 +4,9 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import csv
 import io
-import sys
+from collections.abc import Callable
 from typing import Any
 
 from ._common import (
@@ -17,10 +16,10 @@ from ._common import (
     first_non_finite,
     input_size,
     load_model,
-    note,
+    note_ignored,
     output_option,
+    output_sink,
     reported_errors,
-    use_utf8,
 )
 
 NON_FINITE = "torques are not finite (inputs too large?)"
@@ -48,38 +47,48 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("--with-motion: only with --constraints")
     with reported_errors(args.output):
         layout = trajectory.read_columns(args.traj, model)
-        if layout.ignored:
-            names = ", ".join(repr(c) for c in layout.ignored)
-            note(f"{layout.path}: ignoring column{'s' if len(layout.ignored) > 1 else ''} {names}")
-        if args.output is None:
-            use_utf8(sys.stdout)
-            sink: contextlib.AbstractContextManager = contextlib.nullcontext(sys.stdout)
-        else:
-            sink = trajectory.atomic_output(args.output)
-        progress = None
-        if Progress.wanted():
-            progress = Progress(input_size(args.traj))
-        rows = 0
         header = trajectory.output_header(model.joint_names, layout.t is not None)
-        with sink as out:
-            for chunk in trajectory.iter_chunks(args.traj, model, chunk_rows, layout=layout):
-                # Huge finite inputs overflow to inf/nan: reported below as one line.
-                with np.errstate(all="ignore"):
-                    tau = urdfdyn.inverse_dynamics(model, chunk.q, chunk.qd, chunk.qdd, **kwargs)
-                bad = first_non_finite(tau)
-                if bad is not None:
-                    raise CliError(
-                        f"{layout.path}: line {chunk.first_line + bad}: {NON_FINITE}"
-                    )
-                # The header goes out with the first rows: an error in the first chunk
-                # leaves stdout empty.
-                out.write(header + trajectory.format_rows(tau, chunk.t_text))
-                header = ""
-                rows += chunk.n_rows
-                if progress is not None:
-                    progress.update(rows, chunk.bytes_done)
-            if args.output is None:
-                out.flush()
+
+        def torques(chunk: Any) -> Any:
+            # Huge finite inputs overflow to inf/nan: reported by _stream as one line.
+            with np.errstate(all="ignore"):
+                return urdfdyn.inverse_dynamics(model, chunk.q, chunk.qd, chunk.qdd, **kwargs)
+
+        return _stream(args, model, layout, chunk_rows, header, torques)
+
+
+def _stream(
+    args: argparse.Namespace,
+    reader: Any,
+    layout: Any,
+    chunk_rows: int,
+    header: str,
+    values_of: Callable[[Any], Any],
+) -> int:
+    """Write ``values_of(chunk)`` for every chunk of TRAJ.csv (as ``reader`` reads its
+    columns), after ``header``, to stdout or -o; a non-finite value is an error naming its
+    line."""
+    from urdfdyn import trajectory
+
+    note_ignored(layout)
+    sink = output_sink(args.output)
+    progress = Progress(input_size(args.traj)) if Progress.wanted() else None
+    rows = 0
+    with sink as out:
+        for chunk in trajectory.iter_chunks(args.traj, reader, chunk_rows, layout=layout):
+            values = values_of(chunk)
+            bad = first_non_finite(values)
+            if bad is not None:
+                raise CliError(f"{layout.path}: line {chunk.first_line + bad}: {NON_FINITE}")
+            # The header goes out with the first rows: an error in the first chunk
+            # leaves stdout empty.
+            out.write(header + trajectory.format_rows(values, chunk.t_text))
+            header = ""
+            rows += chunk.n_rows
+            if progress is not None:
+                progress.update(rows, chunk.bytes_done)
+        if args.output is None:
+            out.flush()
     if progress is not None:
         progress.close()
     return 0
@@ -126,52 +135,27 @@ def _run_closed_chain(
     with reported_errors(args.output):
         view = _IndependentColumns(model, chain, args.constraints)
         layout = trajectory.read_columns(args.traj, view)
-        if layout.ignored:
-            names = ", ".join(repr(c) for c in layout.ignored)
-            note(f"{layout.path}: ignoring column{'s' if len(layout.ignored) > 1 else ''} {names}")
-        if args.output is None:
-            use_utf8(sys.stdout)
-            sink: contextlib.AbstractContextManager = contextlib.nullcontext(sys.stdout)
-        else:
-            sink = trajectory.atomic_output(args.output)
-        progress = None
-        if Progress.wanted():
-            progress = Progress(input_size(args.traj))
         columns = (["t"] if layout.t is not None else []) + [f"tau_{j}" for j in chain.actuated]
         if args.with_motion:
             for prefix in ("q_", "qd_", "qdd_"):
                 columns += [prefix + j for j in model.joint_names]
-        header = _csv_line(columns)
-        rows = 0
         q_last = None  # the last solved configuration: the next chunk continues from it
-        with sink as out:
-            for chunk in trajectory.iter_chunks(args.traj, view, chunk_rows, layout=layout):
-                try:
-                    with np.errstate(all="ignore"):
-                        sol = closed_chain.closed_chain_inverse_dynamics(
-                            chain, chunk.q, chunk.qd, chunk.qdd, q_guess=q_last, **kwargs
-                        )
-                except closed_chain.ClosedChainError as e:
-                    raise CliError(_at_line(layout.path, chunk.first_line, e)) from None
-                q_last = sol.q[-1]
-                values = sol.u
-                if args.with_motion:
-                    values = np.concatenate([sol.u, sol.q, sol.qd, sol.qdd], axis=1)
-                bad = first_non_finite(values)
-                if bad is not None:
-                    raise CliError(
-                        f"{layout.path}: line {chunk.first_line + bad}: {NON_FINITE}"
+
+        def forces(chunk: Any) -> Any:
+            nonlocal q_last
+            try:
+                with np.errstate(all="ignore"):
+                    sol = closed_chain.closed_chain_inverse_dynamics(
+                        chain, chunk.q, chunk.qd, chunk.qdd, q_guess=q_last, **kwargs
                     )
-                out.write(header + trajectory.format_rows(values, chunk.t_text))
-                header = ""
-                rows += chunk.n_rows
-                if progress is not None:
-                    progress.update(rows, chunk.bytes_done)
-            if args.output is None:
-                out.flush()
-    if progress is not None:
-        progress.close()
-    return 0
+            except closed_chain.ClosedChainError as e:
+                raise CliError(_at_line(layout.path, chunk.first_line, e)) from None
+            q_last = sol.q[-1]
+            if args.with_motion:
+                return np.concatenate([sol.u, sol.q, sol.qd, sol.qdd], axis=1)
+            return sol.u
+
+        return _stream(args, view, layout, chunk_rows, _csv_line(columns), forces)
 
 
 def _at_line(path: str, first_line: int, e: Any) -> str:
