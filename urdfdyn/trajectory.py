@@ -214,6 +214,29 @@ def _check_names(path: str, names: list[str]) -> None:
         seen[name] = i
 
 
+def _unknown_joint(
+    where: str, prefix: str, joint: str, joint_names: Sequence[str]
+) -> TrajectoryError:
+    """The error for a column ``prefix + joint`` that names no joint, with the closest."""
+    guess = difflib.get_close_matches(joint, joint_names, n=1)
+    hint = f" (did you mean {prefix + guess[0]!r}?)" if guess else ""
+    return TrajectoryError(f"{where}: no joint named {joint!r}{hint}")
+
+
+def _coordinate_of(
+    where: str, joint: str, fixed: set[str], mimic: dict[str, str], coord: dict[str, int]
+) -> int:
+    """The coordinate that a column of URDF joint ``joint`` names; otherwise why not (a
+    fixed joint, a coupled mimic joint)."""
+    if joint in fixed:
+        raise TrajectoryError(f"{where}: joint {joint!r} is fixed and has no coordinate")
+    if joint in mimic:
+        raise TrajectoryError(f"{where}: {mimic[joint]}")
+    if joint not in coord:  # pragma: no cover - a joint neither moving, fixed nor mimic
+        raise TrajectoryError(f"{where}: joint {joint!r} is not a coordinate of the model")
+    return coord[joint]
+
+
 def _parse_header(path: str, names: list[str], model: ModelLike, header_bytes: int) -> Layout:
     joint_names = tuple(model.joint_names)
     fixed, mimic, every = _fixed_and_mimic(model)
@@ -242,19 +265,11 @@ def _parse_header(path: str, names: list[str], model: ModelLike, header_bytes: i
         if not readings:
             if any(name.startswith(p) for p, _ in _PREFIXES):
                 prefix = next(p for p, _ in _PREFIXES if name.startswith(p))
-                guess = difflib.get_close_matches(name[len(prefix):], joint_names, n=1)
-                hint = f" (did you mean {prefix + guess[0]!r}?)" if guess else ""
-                raise TrajectoryError(f"{where}: no joint named {name[len(prefix):]!r}{hint}")
+                raise _unknown_joint(where, prefix, name[len(prefix):], joint_names)
             ignored.append(name)
             continue
         level, joint = readings[0]
-        if joint in fixed:
-            raise TrajectoryError(f"{where}: joint {joint!r} is fixed and has no coordinate")
-        if joint in mimic:
-            raise TrajectoryError(f"{where}: {mimic[joint]}")
-        if joint not in coord:  # pragma: no cover - a joint neither moving, fixed nor mimic
-            raise TrajectoryError(f"{where}: joint {joint!r} is not a coordinate of the model")
-        groups[level][coord[joint]] = i
+        groups[level][_coordinate_of(where, joint, fixed, mimic, coord)] = i
 
     def missing(level: int) -> list[str]:
         return [
@@ -928,16 +943,8 @@ def _parse_torque_header(
         joint = name[len(_TAU):]
         where = f"{path}: line 1, column {name!r}"
         if joint not in every:
-            guess = difflib.get_close_matches(joint, joint_names, n=1)
-            hint = f" (did you mean {_TAU + guess[0]!r}?)" if guess else ""
-            raise TrajectoryError(f"{where}: no joint named {joint!r}{hint}")
-        if joint in fixed:
-            raise TrajectoryError(f"{where}: joint {joint!r} is fixed and has no coordinate")
-        if joint in mimic:
-            raise TrajectoryError(f"{where}: {mimic[joint]}")
-        if joint not in coord:  # pragma: no cover - a joint neither moving, fixed nor mimic
-            raise TrajectoryError(f"{where}: joint {joint!r} is not a coordinate of the model")
-        tau_col[coord[joint]] = i
+            raise _unknown_joint(where, _TAU, joint, joint_names)
+        tau_col[_coordinate_of(where, joint, fixed, mimic, coord)] = i
 
     if t_col is None:
         raise TrajectoryError(
