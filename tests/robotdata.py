@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import importlib.util
 import site
+import sys
 import sysconfig
 from pathlib import Path
+from types import ModuleType
 
 ROBOTS = Path(__file__).resolve().parent.parent / "robots"
 
@@ -22,3 +25,16 @@ def example_robot_data_dir() -> Path | None:
 def example_robot_urdfs() -> list[Path]:
     d = example_robot_data_dir()
     return sorted(d.rglob("*.urdf")) if d else []
+
+
+def panda_traj_generator() -> ModuleType:
+    """robots/make_panda_traj.py (the script that writes the Panda trajectories), imported
+    once."""
+    name = "urdfdyn_robots_make_panda_traj"
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, ROBOTS / "make_panda_traj.py")
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]

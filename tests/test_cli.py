@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import html
-import importlib.util
 import io
 import json
 import os
@@ -17,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from robotdata import panda_traj_generator
 
 import urdfdyn
 
@@ -49,14 +49,6 @@ def run(*args, cwd=None, env=None, check_rc=None, **kw) -> subprocess.CompletedP
     return proc
 
 
-def _generator():
-    name = "urdfdyn_test_cli_make_panda_traj"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, ROBOTS / "make_panda_traj.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name]
 
 
 @pytest.fixture(scope="session")
@@ -66,7 +58,7 @@ def panda_files(tmp_path_factory) -> tuple[Path, Path]:
     if full.exists() and q_only.exists():
         return full, q_only
     d = tmp_path_factory.mktemp("panda")
-    a, b = _generator().csv_texts()
+    a, b = panda_traj_generator().csv_texts()
     (d / "panda_traj.csv").write_text(a, encoding="utf-8")
     (d / "panda_traj_q_only.csv").write_text(b, encoding="utf-8")
     return d / "panda_traj.csv", d / "panda_traj_q_only.csv"
@@ -128,7 +120,7 @@ def write_csv(path: Path, header, rows, newline="\n") -> Path:
 
 def panda_q_only(path: Path, t: np.ndarray) -> tuple[Path, np.ndarray, np.ndarray, np.ndarray]:
     """A q-only Panda trajectory at times t with the analytic (q, qd, qdd)."""
-    gen = _generator()
+    gen = panda_traj_generator()
     s = [gen.sample(float(x)) for x in t]
     q, qd, qdd = (np.array([x[i] for x in s]) for i in range(3))
     header = ["t"] + [f"q_{n}" for n in gen.COORDINATES]

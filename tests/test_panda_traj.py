@@ -2,26 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-
 import numpy as np
 import pytest
-from robotdata import ROBOTS, example_robot_data_dir
+from robotdata import ROBOTS, example_robot_data_dir, panda_traj_generator
 
 import urdfdyn
 
 N_COMMENT_LINES = 21  # the provenance comment inserted after the XML declaration
 
 
-def _generator():
-    name = "urdfdyn_robots_make_panda_traj"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, ROBOTS / "make_panda_traj.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name]
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +40,7 @@ def test_panda_urdf_is_upstream_plus_comment():
 
 
 def test_panda_coordinates(panda):
-    gen = _generator()
+    gen = panda_traj_generator()
     assert panda.nq == 8
     assert tuple(panda.joint_names) == gen.COORDINATES
     np.testing.assert_array_equal(panda.lower, gen.LOWER)
@@ -59,7 +48,7 @@ def test_panda_coordinates(panda):
 
 
 def test_csv_files_are_generator_output():
-    full, q_only = _generator().csv_texts()
+    full, q_only = panda_traj_generator().csv_texts()
     assert (ROBOTS / "panda_traj.csv").read_text(encoding="utf-8") == full
     assert (ROBOTS / "panda_traj_q_only.csv").read_text(encoding="utf-8") == q_only
 
