@@ -211,10 +211,9 @@ class Model:
         """Project joint forces (..., n) onto the coordinates (..., nq): tau_q = tau S, i.e.
         each coordinate's own joint force plus multiplier × the force of every joint that
         mimics it."""
-        own = np.array([j.coordinate >= 0 for j in self.joints], dtype=bool)
-        tau_q = tau_joint[..., own]
-        for i in np.flatnonzero(~own):
-            tau_q[..., self.joint_coordinate[i]] += self.joint_multiplier[i] * tau_joint[..., i]
+        tau_q = tau_joint[..., self.coordinate_joint_indices]
+        for joint, _, multiplier in self.coupled_mimics:
+            tau_q[..., self.joint_coordinate[joint]] += multiplier * tau_joint[..., joint]
         return tau_q
 
     def __repr__(self) -> str:
