@@ -94,9 +94,36 @@ def test_forward_dynamics_equals_cholesky_reference(model, monkeypatch):
 
 
 @pytest.mark.parametrize("model", MODELS)
+def test_mass_matrix_of_one_state(model):
+    """One state takes the root-frame path of urdfdyn.fast_small: equal to Property 2 to
+    rounding, symmetric to the bit, exact zeros between branches; other inputs are
+    converted or refused as for a batch."""
+    q, _, _ = random_states(model, 4, seed=14)
+    reference = lagrangian._mass_matrix_property2(model, q)
+    carries = ancestry(model)
+    between = ~(carries | carries.T)
+    for k in range(len(q)):
+        M = lagrangian.mass_matrix(model, q[k])
+        assert M.shape == (model.nq, model.nq), f"{model.name}: one-state M shape {M.shape}"
+        err = _relative_error(M, reference[k])
+        assert err <= TOLERANCE, f"{model.name}: one-state mass matrix differs by {err:.2e}"
+        assert np.array_equal(M, M.T), f"{model.name}: one-state M not symmetric"
+        if not any(j.coordinate < 0 for j in model.joints):
+            assert np.all(M[between] == 0.0), f"{model.name}: one-state M nonzero off the tree"
+    np.testing.assert_array_equal(
+        lagrangian.mass_matrix(model, q[0].tolist()), lagrangian.mass_matrix(model, q[0])
+    )
+    if model.nq:
+        bad = q[0].copy()
+        bad[-1] = np.nan
+        with pytest.raises(urdfdyn.TrajectoryError, match="q: non-finite"):
+            lagrangian.mass_matrix(model, bad)
+
+
+@pytest.mark.parametrize("model", MODELS)
 def test_forward_dynamics_of_one_state(model):
-    """One state takes its own path (M from the columns ID(q, 0, e_j) of the low-latency
-    inverse dynamics): equal to the batched path, sample by sample, to rounding."""
+    """One state takes its own path (the bias and M from the low-latency paths of
+    urdfdyn.fast_small): equal to the batched path, sample by sample, to rounding."""
     q, qd, tau = random_states(model, 4, seed=13)
     try:
         batched = urdfdyn.forward_dynamics(model, q, qd, tau)
@@ -245,13 +272,16 @@ def test_cholesky_rows_equals_numpy():
     "relative", ["panda_description/urdf/panda.urdf", "talos_data/robots/talos_reduced.urdf"]
 )
 def test_result_does_not_depend_on_the_batch(erd_dir, relative):
-    # Bit for bit: a state gives the same M and qdd alone, in a short batch, in a long one.
+    # Bit for bit: a state gives the same M and qdd in a batch of one, in a short batch, in a
+    # long one. (Shape (nq,) takes the one-state path, equal to rounding: tested above.)
     model = _model(erd_dir, relative)
     q, _, rhs = random_states(model, 1500, seed=13)
     M = lagrangian.mass_matrix(model, q)
     qdd = fast_crba.forward_dynamics_aligned(model, q, rhs)
     for k in (0, 5, 1029, 1499):
-        np.testing.assert_array_equal(lagrangian.mass_matrix(model, q[k]), M[k], "M, one state")
+        np.testing.assert_array_equal(
+            lagrangian.mass_matrix(model, q[k : k + 1])[0], M[k], "M, a batch of one"
+        )
         np.testing.assert_array_equal(
             fast_crba.forward_dynamics_aligned(model, q[k : k + 1], rhs[k : k + 1])[0],
             qdd[k],

@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import SingularMassMatrixError, TrajectoryError
 from .fast import inverse_dynamics_aligned
-from .fast_small import inverse_dynamics_one
+from .fast_small import inverse_dynamics_one, mass_matrix_one
 from .kinematics import forward_pass
 from .model import Model
 from .spatial import Ad_inv_T_wrench, ad_T
@@ -184,7 +184,7 @@ def forward_dynamics(
 
     q, qd, tau = batch_states(model, q=q, qd=qd, tau=tau)
     if q.ndim == 1 and tool_wrenches is None:
-        # One state (a simulator's stage): M from the low-latency inverse dynamics.
+        # One state (a simulator's stage): the bias and M from the low-latency paths.
         return _forward_dynamics_one_state(model, q, qd, tau, gravity)
     bias = inverse_dynamics(
         model, q, qd, np.zeros_like(q), gravity=gravity, tool_wrenches=tool_wrenches
@@ -204,15 +204,14 @@ def forward_dynamics(
 def _forward_dynamics_one_state(
     model: Model, q: Array, qd: Array, tau: Array, gravity: ArrayLike
 ) -> Array:
-    """qdd (nq,) for one state: the bias ID(q, qd, 0) from the low-latency path
-    (:mod:`urdfdyn.fast_small`), M from the composite-rigid-body algorithm, then Cholesky
-    (numpy's LAPACK on one small matrix beats the batched row layout here)."""
-    from .fast_crba import mass_matrix_aligned
-
+    """qdd (nq,) for one state: the bias ID(q, qd, 0) and M from the low-latency paths
+    (:mod:`urdfdyn.fast_small`), then Cholesky (numpy's LAPACK on one small matrix beats
+    the batched row layout here)."""
     if model.nq == 0:
         return np.zeros(0)
     bias = inverse_dynamics(model, q, qd, np.zeros(model.nq), gravity=gravity)
-    M = mass_matrix_aligned(model, q[None])[0]
+    M = mass_matrix_one(model, q)
+    assert M is not None, "a checked float64 state"
     try:
         L = np.linalg.cholesky(M)
     except np.linalg.LinAlgError:

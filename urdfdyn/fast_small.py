@@ -65,7 +65,13 @@ class SmallModel:
     [Aᵀ | 1] (n, m) and ``descent_joints`` Aᵀ (n, n) (A the ancestry as floats); ``ad_table``
     (36, 6) with Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table; ``force`` (n, 6, 48) with
     F̃ = Π (M V̇ − adᵀ_V M V) = force [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)]; ``coordinate_ancestry`` K (n², nq)
-    with K[(i, j), k] = A_ij S_ik: τ_q = vec(Y) K for Y_ij = S̃ᵢᵀ F̃^s_j."""
+    with K[(i, j), k] = A_ij S_ik: τ_q = vec(Y) K for Y_ij = S̃ᵢᵀ F̃^s_j.
+
+    For the mass matrix: ``position_map`` (nq + 1, 8 m), the rows of ``state_map`` that
+    (q, 1) reads, and only its columns of the bases; ``inertia`` (n, 6, 6) the body
+    inertias Π Mᵢ Π in the aligned frames; ``joint_twist_entries`` (6 n,) the entries of the
+    flattened P[:n] that are S̃ᵢ; ``coordinate`` the coordinate matrix S (n, nq), None when
+    it is the identity."""
 
     nq: int
     n: int
@@ -80,6 +86,10 @@ class SmallModel:
     ad_table: Array
     force: Array
     coordinate_ancestry: Array
+    position_map: Array
+    inertia: Array
+    joint_twist_entries: NDArray[np.int64]
+    coordinate: Array | None
 
 
 _SMALL: dict[int, tuple[weakref.ref[Model], SmallModel]] = {}
@@ -180,6 +190,12 @@ def small_model(model: Model) -> SmallModel:
         coordinate_ancestry=(A[:, :, None] * model.coordinate_matrix[:, None, :]).reshape(
             n * n, nq
         ),
+        position_map=state_map[[*range(nq), rows - 1], : 8 * m].copy(),
+        inertia=am.M[:, SWAP][:, :, SWAP].copy(),
+        joint_twist_entries=twist_entries[:n].ravel().copy(),
+        coordinate=None
+        if n == nq and np.array_equal(model.coordinate_matrix, np.eye(n))
+        else model.coordinate_matrix.copy(),
     )
     key = id(model)
     _SMALL[key] = (weakref.ref(model, lambda _, key=key: _SMALL.pop(key, None)), result)
@@ -235,17 +251,61 @@ def joint_forces_small(
     return (sm.ancestry * Y).sum(axis=1)
 
 
-def _forces(sm: SmallModel, y: Array) -> Array:
-    """Y (n, n), Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij), from the bases
-    b = (cos θ, sin θ, 1, θ) of the parent and of the joint (m, 2, 4) and the rates R
-    (m, 12) of :class:`SmallModel`, flattened and joined (20 m,)."""
-    n, m = sm.n, sm.n + 1
+def mass_matrix_one(model: Model, q: object) -> Array | None:
+    """M (nq, nq) for one state q, a float64 array (nq,); None when q is not that or an
+    entry is not finite (the caller's batch_states then converts it or names the entry).
+
+    The same quantity as the batched CRBA (Property 2 with composite inertias), with sums
+    over the ancestry as matrix products, in the root frame: Ĩᵢ = Pᵢ M̃ᵢ Pᵢᵀ (the body
+    inertias, in the swapped rows of this module), Ĩcᵢ = Σ_k A_ik Ĩ_k, Fⱼ = Ĩcⱼ S̃ⱼ,
+    U_ij = A_ij S̃ᵢᵀ Fⱼ and M_θ = U + Uᵀ − diag(U), M_q = Sᵀ M_θ S."""
+    sm = small_model(model)
+    if not (type(q) is np.ndarray and q.shape == (sm.nq,) and q.dtype == np.float64):
+        return None
+    if np.count_nonzero(np.isfinite(q)) < sm.nq:  # type: ignore[arg-type]
+        return None
+    n = sm.n
+    # the bases (cos θ, sin θ, 1, θ) of every joint and its parent, then the poses Pᵢ
+    y = np.concatenate((q, _ONE)).dot(sm.position_map)  # type: ignore[arg-type]
+    turns = y.view(np.complex128)[0 : 4 * (n + 1) : 2]
+    np.exp(turns, out=turns)
+    P = _poses(sm, y)[:n]
+    # body inertias in the root frame, then the composites: a sum over each subtree
+    inertia = P @ sm.inertia @ P.transpose(0, 2, 1)
+    composite = sm.ancestry.dot(inertia.reshape(n, 36)).reshape(n, 6, 6)
+    # S̃ᵢ, Fⱼ = Ĩcⱼ S̃ⱼ and U_ij = A_ij S̃ᵢᵀ Fⱼ (i carrying j)
+    S = P.reshape(n * 36).take(sm.joint_twist_entries).reshape(n, 6)
+    F = (composite @ S.reshape(n, 6, 1)).reshape(n, 6)
+    U = sm.ancestry * S.dot(F.T)
+    # M_θ = U + Uᵀ − diag(U): the diagonal of U + Uᵀ is 2 U_ii, halved exactly
+    M = U + U.T
+    M.reshape(n * n)[:: n + 1] *= 0.5
+    if sm.coordinate is None:
+        return M
+    # M_q = Sᵀ M_θ S, symmetric to the bit
+    M = sm.coordinate.T.dot(M).dot(sm.coordinate)
+    return 0.5 * (M + M.T)
+
+
+def _poses(sm: SmallModel, y: Array) -> Array:
+    """Pᵢ = Ad_{g_{0i}} (m, 6, 6), in the swapped rows, from the bases in y (the first 8 m
+    floats, after e^{iθ}: (cos θ, sin θ, 1, θ) of the parent and of the joint)."""
+    m = sm.n + 1
     # b_k(θ_λ(i)) b_l(θᵢ) (m, 1, 16) and P¹ᵢ = Ad_{g_{λ(λ(i)),i}} from them
     parent_basis, own_basis = y.take(sm.pair_entries)
     P = ((parent_basis * own_basis).reshape(m, 1, 16) @ sm.pair).reshape(m, 6, 6)
     # Pᵢ = Ad_{g_{0i}} = P_λ(i) Ad_{g_{λ(i),i}}, by doubling over the ancestry
     for ancestor in sm.jumps:
         P = P.take(ancestor, axis=0) @ P
+    return P
+
+
+def _forces(sm: SmallModel, y: Array) -> Array:
+    """Y (n, n), Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij), from the bases
+    b = (cos θ, sin θ, 1, θ) of the parent and of the joint (m, 2, 4) and the rates R
+    (m, 12) of :class:`SmallModel`, flattened and joined (20 m,)."""
+    n, m = sm.n, sm.n + 1
+    P = _poses(sm, y)
     # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ (1 for the root); (S̃ θ̇, S̃ θ̈) (m, 12), (0, Ṽ̇₀) for the root
     S = P.reshape(m * 36).take(sm.twist_entries)
     S_rates = S * y[8 * m :].reshape(m, 12)

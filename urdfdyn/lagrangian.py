@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from .coriolis import coriolis_matrix_chunked
 from .dynamics import GRAVITY, batch_states
 from .fast_crba import mass_matrix_aligned
+from .fast_small import mass_matrix_one
 from .kinematics import ancestry, forward_pass, joint_poses, spatial_joint_twists
 from .model import Model
 from .spatial import adjoint, bracket, inverse
@@ -52,9 +53,17 @@ def mass_matrix(model: Model, q: ArrayLike) -> Array:
     inertias: O(n²) per sample, zero blocks between branches of the tree.
 
     Computed by the composite-rigid-body algorithm in the aligned joint frames, chunk by
-    chunk (:mod:`urdfdyn.fast_crba`); :func:`_mass_matrix_property2` is the same quantity
-    in the root frame, kept as the reference."""
+    chunk (:mod:`urdfdyn.fast_crba`); one state (shape (nq,)) takes a low-latency path in
+    the root frame (:func:`urdfdyn.fast_small.mass_matrix_one`) that agrees with it to
+    rounding. :func:`_mass_matrix_property2` is the same quantity in the root frame, kept
+    as the reference."""
+    M = mass_matrix_one(model, q)
+    if M is not None:
+        return M
     (q,) = batch_states(model, q=q)
+    if q.ndim == 1:
+        # a converted one state (lists, other dtypes): the small path
+        return mass_matrix_one(model, q)  # type: ignore[return-value]
     shape = q.shape
     n_samples = int(np.prod(shape[:-1], dtype=np.int64))
     M = mass_matrix_aligned(model, np.reshape(q, (n_samples, model.nq)))
