@@ -36,6 +36,9 @@ M_ij is a coordinate-free quantity (ξᵢᵀ Ic_j ξⱼ in any common frame), so
 the root-frame Property 2 to rounding; tests check that on every robot. Coupled mimic joints
 map to coordinates by M_q = Sᵀ M_θ S, with S = ``model.coordinate_matrix`` identity-with-
 merges: each mimic joint's row and column are added (× multiplier) to its coordinate's.
+When every mimic joint is a leaf beside its coordinate's leaf (grippers' fingers), the merge
+is done on the columns instead, F_a += m F_j in the parent frame, before they are carried:
+the mimic's pairs are never formed (the Panda: 28 carried pairs instead of 35).
 """
 
 from __future__ import annotations
@@ -139,11 +142,17 @@ class CrbaModel:
     Icᵢ is its constant body inertia, so that its extended rows are linear in the 5 rows
     z = (cos θ, sin θ, cos 2θ, sin 2θ, 1) (a slide: z = (d, d², 0, 0, 1)).
     ``revolute``, ``parent``, ``end`` (the subtree of i is i..end[i]−1), ``depth``, ``leaf``
-    (no children) (n,);
-    ``primary`` (nq,): the joint of each coordinate; ``mimic``: (joint, coordinate's joint,
-    multiplier) of every coupled mimic joint; ``theta_is_q``: θ = q (no coupling, no
-    offsets); ``between_lower``, ``between_merged``: (rows, columns) between branches, in the
-    lower triangle, in the rows and columns that mimic joints merge into."""
+    (no children) (n,); ``carried`` (n,): the column runs (start, stop) below each joint,
+    i+1..end[i]−1 without the merged leaves;
+    ``primary`` (nq,): the joint of each coordinate; ``merged``: per joint a, the
+    (mimic joint, multiplier) merged into its column before it is carried, when every
+    coupled mimic joint is a leaf beside its coordinate's joint (a leaf too) and the
+    coordinates' joints come first (the Panda's fingers); ``leaf_diagonal`` (n,): M_aa of a
+    leaf, ξᵀ I ξ plus multiplier² × that of each joint merged into it; ``mimic``: (joint,
+    coordinate's joint, multiplier) of every other coupled mimic joint, merged at the end;
+    ``theta_is_q``: θ = q (no coupling, no offsets); ``between_lower``,
+    ``between_merged``: (rows, columns) between branches, in the lower triangle, in the rows
+    and columns that mimic joints merge into."""
 
     inertia: Array
     W_inertia: Array
@@ -157,7 +166,10 @@ class CrbaModel:
     depth: NDArray[np.int64]
     first: NDArray[np.bool_]
     leaf: NDArray[np.bool_]
+    carried: tuple[tuple[tuple[int, int], ...], ...]
     primary: NDArray[np.int64]
+    merged: tuple[tuple[tuple[int, float], ...], ...]
+    leaf_diagonal: NDArray[np.float64]
     mimic: tuple[tuple[int, int, float], ...]
     theta_is_q: bool
     between_lower: tuple[NDArray[np.int64], NDArray[np.int64]]
@@ -238,6 +250,33 @@ def crba_model(model: Model) -> CrbaModel:
     depth = np.zeros(n, dtype=np.int64)
     for i in range(n):
         depth[i] = 0 if parent[i] < 0 else depth[parent[i]] + 1
+    leaf = np.array([i not in seen for i in range(n)], dtype=bool)
+    # Mimic leaves beside their coordinate's leaf, the coordinates' joints first: each is
+    # merged into its coordinate's column in the parent frame (F_a += m F_j), so that it is
+    # carried once (M_q = Sᵀ M_θ S there: M_θ[a, j] = 0 between siblings).
+    leaf_merge = bool(mimic) and np.array_equal(primary, np.arange(model.nq))
+    leaf_merge = leaf_merge and all(
+        leaf[j] and leaf[a] and parent[j] == parent[a] for j, a, _ in mimic
+    )
+    merged_into: list[list[tuple[int, float]]] = [[] for _ in range(n)]
+    own_diagonal = inertia[np.arange(n), np.where(revolute, IZZ, M_)]
+    leaf_diagonal = own_diagonal.copy()
+    if leaf_merge:
+        for j, a, multiplier in mimic:
+            merged_into[a].append((j, multiplier))
+            leaf_diagonal[a] += multiplier**2 * own_diagonal[j]
+        mimic = ()
+    skipped = {j for joints in merged_into for j, _ in joints}
+    carried = []
+    for i in range(n):
+        columns = [j for j in range(i + 1, int(end[i])) if j not in skipped]
+        runs: list[tuple[int, int]] = []
+        for j in columns:
+            if runs and runs[-1][1] == j:
+                runs[-1] = (runs[-1][0], j + 1)
+            else:
+                runs.append((j, j + 1))
+        carried.append(tuple(runs))
     # (i, j), i > j, on different branches: M_ij = 0.
     carries = np.eye(n, dtype=bool)  # carries[a, b]: a is b or an ancestor of b
     for i in range(n):
@@ -283,8 +322,11 @@ def crba_model(model: Model) -> CrbaModel:
         end=end,
         depth=depth,
         first=first,
-        leaf=np.array([i not in seen for i in range(n)], dtype=bool),
+        leaf=leaf,
+        carried=tuple(carried),
         primary=primary,
+        merged=tuple(tuple(joints) for joints in merged_into),
+        leaf_diagonal=leaf_diagonal,
         mimic=mimic,
         between_lower=between_lower,
         between_merged=between_merged,
@@ -457,27 +499,31 @@ def joint_mass_matrix(
     # (at depth d), and the turn products (6..13); the parent's frame is the other buffer.
     F = F_rows.reshape(2, 14, n, B)
     for i in reversed(range(n)):
-        p, e = K.parent[i], K.end[i]
+        p = K.parent[i]
         Ici, Fd = Ic[i], F[K.depth[i] % 2]
         # M_ii = ξᵢᵀ Icᵢ ξᵢ (Izz, or m for a slide); M_ij = ξᵢᵀ F_j for j below i in its
         # subtree (every F_j now in the frame of i).
         if K.leaf[i]:
-            M[i, i] = K.inertia[i, IZZ if K.revolute[i] else M_]
+            M[i, i] = K.leaf_diagonal[i]
             if p < 0:
                 continue
-            # A leaf's Fᵢ in the parent frame and its Ic_λ share, linear in z.
-            np.matmul(K.W_leaf_own[i], trig[i], out=F[1 - K.depth[i] % 2][:6, i])
+            # A leaf's Fᵢ in the parent frame and its Ic_λ share, linear in z; the mimic
+            # leaves merged into it (computed before it, their index is higher).
+            Fp = F[1 - K.depth[i] % 2]
+            np.matmul(K.W_leaf_own[i], trig[i], out=Fp[:6, i])
+            for j, multiplier in K.merged[i]:
+                Fp[:6, i] += multiplier * Fp[:6, j]
             if K.first[i]:
                 np.matmul(K.W_leaf_inertia[i], trig[i], out=Ic[p, :10])
             else:
                 Ic[p, :10] += K.W_leaf_inertia[i] @ trig[i]
             continue
         np.copyto(M[i, i], Ici[IZZ if K.revolute[i] else M_])
-        if e > i + 1:
-            row = Fd[TZ if K.revolute[i] else FZ, i + 1 : e]
-            M[i + 1 : e, i] = row
+        for start, stop in K.carried[i]:
+            row = Fd[TZ if K.revolute[i] else FZ, start:stop]
+            M[start:stop, i] = row
             if upper:
-                M[i, i + 1 : e] = row
+                M[i, start:stop] = row
         if p < 0:
             continue
         Fp = F[1 - K.depth[i] % 2]
@@ -491,18 +537,18 @@ def joint_mass_matrix(
             _translate_inertia(Ici, theta[i])
             Ici[10:24] = 0.0
         # The columns below i to the parent frame: F ← Ad_{H⁻¹}ᵀ Adᵀ_{exp(ξθ)⁻¹} F.
-        if e > i + 1:
-            Fs = Fd[:, i + 1 : e]
+        for start, stop in K.carried[i]:
+            Fs = Fd[:, start:stop]
             if K.revolute[i]:
                 cs = trig[i, 0:2, None, None, :]
-                np.multiply(Fs[None, :4], cs, out=Fs[6:14].reshape(2, 4, e - i - 1, B))
+                np.multiply(Fs[None, :4], cs, out=Fs[6:14].reshape(2, 4, stop - start, B))
             else:
                 np.multiply(Fs[:4], theta[i], out=Fs[6:10])
                 Fs[10:14] = 0.0
             # One (6, 14) @ (14, B) product per column, batched in one call: each stays
             # below OpenBLAS's threading threshold (threads only contend on a loaded machine).
             np.matmul(
-                K.W_wrench[i], Fs.transpose(1, 0, 2), out=Fp[:6, i + 1 : e].transpose(1, 0, 2)
+                K.W_wrench[i], Fs.transpose(1, 0, 2), out=Fp[:6, start:stop].transpose(1, 0, 2)
             )
         # Ic_λ (+)= P_i · (joint motion of Icᵢ).
         if K.first[i]:
@@ -515,14 +561,15 @@ def joint_mass_matrix(
 def coordinate_mass_matrix(K: CrbaModel, M: Array) -> Array:
     """M_q = Sᵀ M_θ S (nq, nq, B) from M_θ (n, n, B), merged in place: each coupled mimic
     joint's row, then column, added (× multiplier) to its coordinate's; then the
-    coordinates' rows and columns (a view when they come first)."""
+    coordinates' rows and columns (a view when they come first). Mimic leaves merged in
+    the recursion (``K.merged``) are already in their coordinates' rows and columns."""
+    nq = len(K.primary)
     if not K.mimic:
-        return M
+        return M if M.shape[0] == nq else M[:nq, :nq]
     for j, a, multiplier in K.mimic:
         M[a] += multiplier * M[j]
     for j, a, multiplier in K.mimic:
         M[:, a] += multiplier * M[:, j]
-    nq = len(K.primary)
     if np.array_equal(K.primary, np.arange(nq)):
         return M[:nq, :nq]
     return M[np.ix_(K.primary, K.primary)]
