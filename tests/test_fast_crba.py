@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from urdfdyn.kinematics import ancestry
 from urdfdyn.spatial import adjoint, pose
 
 TOLERANCE = 1e-12
+MIMIC_GRIPPER = Path(__file__).parent / "urdfs" / "mimic_gripper.urdf"
 NOTES_ROBOTS = ["pendulum", "planar_2dof", "elbow_3dof", "spherical_pendulum"]
 
 
@@ -38,6 +40,7 @@ def _loadable():
                 models.append(pytest.param(model, id=name))
     for name in NOTES_ROBOTS:
         models.append(pytest.param(urdfdyn.load(ROBOTS_DIR / f"{name}.urdf"), id=name))
+    models.append(pytest.param(urdfdyn.load(MIMIC_GRIPPER), id="mimic_gripper"))
     return models
 
 
@@ -141,6 +144,36 @@ def test_forward_dynamics_of_one_state(model):
         assert err <= max(1e-10, 1e-15 * cond), (
             f"{model.name}: one-state forward dynamics differs by {err:.2e} at sample {k}"
         )
+
+
+def test_mimic_leaves_are_merged_into_their_coordinates_column(erd_dir):
+    # The Panda's second finger and the gripper's two mimic fingers (multipliers -0.5 and 2,
+    # an offset, a revolute one) are merged before carrying; the mass matrix, forward
+    # dynamics and the Cholesky rows agree with Property 2 (every robot: tests above).
+    for model, merged in [
+        (_model(erd_dir, "panda_description/urdf/panda.urdf"), {7: [8]}),
+        (urdfdyn.load(MIMIC_GRIPPER), {3: [4, 5]}),
+    ]:
+        K = fast_crba.crba_model(model)
+        got = {a: [j for j, _ in joints] for a, joints in enumerate(K.merged) if joints}
+        assert got == merged, f"{model.name}: merged mimic leaves {got}"
+        assert K.mimic == (), f"{model.name}: mimic joints left to merge at the end"
+        q, qd, tau = random_states(model, 50, seed=21)
+        err = _relative_error(
+            lagrangian.mass_matrix(model, q), lagrangian._mass_matrix_property2(model, q)
+        )
+        assert err <= TOLERANCE, f"{model.name}: merged mass matrix differs by {err:.2e}"
+        err = _relative_error(
+            urdfdyn.forward_dynamics(model, q, qd, tau),
+            dynamics._forward_dynamics_reference(model, q, qd, tau),
+        )
+        assert err <= 1e-10, f"{model.name}: merged forward dynamics differs by {err:.2e}"
+    # A mimic joint that is not a leaf beside a leaf keeps the merge at the end.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", urdfdyn.UrdfWarning)
+        arm = urdfdyn.load(Path(__file__).parent / "urdfs" / "mimic_arm.urdf")
+    K = fast_crba.crba_model(arm)
+    assert K.mimic and not any(K.merged), "mimic_arm: a non-leaf mimic joint was merged"
 
 
 def _model(erd_dir, relative, mimic=True):
