@@ -149,7 +149,7 @@ def _dispatch_models(erd_dir):
 
 def test_dispatch_sizes_equal_plain(erd_dir):
     # Batches on both sides of the chunk size and of the padding to LANES, N = 0 included.
-    chunk = fast._chunk_size(10**9, 9)
+    chunk = fast._chunk_size(10**9)
     sizes = [0, 1, 2, fast.LANES - 1, fast.LANES + 1, 24, chunk - 1, chunk, chunk + 1]
     sizes += [2 * chunk + 3]
     for model in _dispatch_models(erd_dir):
@@ -259,12 +259,10 @@ def test_one_state_constants_are_cached_per_model_and_dropped_with_it(erd_dir):
 def test_chunks_are_equal_and_none_is_small():
     # N is split into round(N / CHUNK) chunks of one width (a multiple of LANES), so that a
     # call never ends on a small chunk whose fixed cost is that of a full one.
-    for n in (1, 9, 32, 80):
-        C = fast._target_chunk(n)
-        assert C * n <= max(fast.CHUNK_ENTRIES, fast.LANES * n) and C <= fast.CHUNK, n
-        for N in (1, 5, fast.LANES + 1, C - 1, C + 1, 2 * C + 3, 10**4, 10**5, 10**6 + 7):
-            size = fast._chunk_size(N, n)
-            widths = [min(size, N - start) for start in range(0, N, size)]
-            assert size % fast.LANES == 0, f"chunk width {size} at N = {N}, n = {n}"
-            assert len(widths) == max(1, round(N / C)), f"chunk count at N = {N}, n = {n}"
-            assert min(widths) >= min(N, size // 2), f"last chunk {widths[-1]} of {size} at N = {N}"
+    C = fast.CHUNK
+    for N in (1, 5, fast.LANES + 1, C - 1, C + 1, 2 * C + 3, 10**4, 10**5, 10**6 + 7):
+        size = fast._chunk_size(N)
+        widths = [min(size, N - start) for start in range(0, N, size)]
+        assert size % fast.LANES == 0, f"chunk width {size} at N = {N}"
+        assert len(widths) == max(1, round(N / fast.CHUNK)), f"chunk count at N = {N}"
+        assert min(widths) >= min(N, size // 2), f"last chunk {widths[-1]} of {size} at N = {N}"

@@ -15,9 +15,9 @@ Same equations as :func:`urdfdyn.dynamics.joint_forces`, four changes of arrange
    V̇ so that Fᵢ = [Cᵢ | Mᵢ] [ωV; V̇ᵢ] is one product; the backward step Adᵀ of every child
    plus the rotation's P and Q rows is one product per joint. cos θ and sin θ come from
    tan(θ/2) (numpy vectorizes tan, not cos and sin).
-4. **Chunks.** Samples are processed in chunks of about ``CHUNK`` (fewer for large trees;
-   N split into equal widths, :func:`_chunk_size`), so that the fixed cost of the numpy
-   calls is amortized and memory stays flat whatever N is.
+4. **Chunks.** Samples are processed in chunks of about ``CHUNK`` (N split into equal
+   widths, :func:`_chunk_size`) so that the working set stays in cache and memory stays flat
+   whatever N is.
 
 Joint forces are invariant under the change of frame (τᵢ = ξᵢᵀ Fᵢ in any frame), so the
 result equals the plain recursion to rounding; tests check that on every robot.
@@ -43,15 +43,11 @@ from .spatial import ad, adjoint, inverse, pose
 
 Array = NDArray[np.float64]
 
-CHUNK = 8192
-"""Most samples per chunk (about): a chunk costs a fixed ~200 µs of numpy calls (about 15 per
-joint) plus its samples, so wide chunks amortize that; the working set leaves L2 for L3
-without a measurable loss (Panda, interleaved with the pin.rnea loop: 8192 about 6 % faster
-per sample than 4096 at N = 1e4 and 3 % at 1e5, 4096 10 to 15 % faster than 1400)."""
-
-CHUNK_ENTRIES = 131072
-"""Most joints × samples per chunk: trees of more than 16 joints take narrower chunks (Talos
-reduced, 32 joints: 4096 samples about 10 % faster than 8192, and 30 % faster than 2048)."""
+CHUNK = 4096
+"""Samples per chunk (about): a chunk costs a fixed ~200 µs of numpy calls (about 15 per
+joint) plus its samples, so wider chunks amortize that, while the working set leaves L2 for
+L3 without a measurable loss (Panda, N = 1e4 and 1e5: 4096 to 5000 samples 10 to 15 % faster
+per sample than 1400; Talos reduced, 32 joints: 4096 about 8 % faster than 1400)."""
 
 SINGLE_THREAD_PRODUCT = 65536 * 4
 """OpenBLAS computes a matrix product m×k by k×n on one thread while m·n·k is at most this
@@ -270,18 +266,13 @@ def _rows(am: AlignedModel, size: int) -> _Rows:
     return rows
 
 
-def _chunk_size(N: int, n: int) -> int:
-    """Samples per chunk for N samples of a tree of n joints: N split into round(N / C)
-    chunks of equal width (C from :func:`_target_chunk`; a multiple of ``LANES``, the last
-    one shorter), so that no call ends on a small chunk, whose fixed cost (a few hundred
-    numpy calls) is that of a full one; at most N (rounded up to ``LANES``), at least 1."""
-    chunks = max(1, round(N / _target_chunk(n)))
+def _chunk_size(N: int) -> int:
+    """Samples per chunk for N samples: N split into round(N / ``CHUNK``) chunks of equal
+    width (a multiple of ``LANES``, the last one shorter), so that no call ends on a small
+    chunk, whose fixed cost (a few hundred numpy calls) is that of a full one; at most N
+    (rounded up to ``LANES``), at least 1."""
+    chunks = max(1, round(N / CHUNK))
     return max(1, _padded(-(-N // chunks)))
-
-
-def _target_chunk(n: int) -> int:
-    """C of :func:`_chunk_size`: the chunk width aimed at for a tree of n joints."""
-    return max(LANES, min(CHUNK, CHUNK_ENTRIES // max(n, 1)) // LANES * LANES)
 
 
 def _padded(b: int) -> int:
@@ -301,7 +292,7 @@ def joint_forces_aligned(
     N, n = theta.shape
     am = aligned(model)
     Vd0 = np.asarray(base_acceleration, dtype=float)
-    size = _chunk_size(N, n)
+    size = _chunk_size(N)
     ws = _rows(am, _padded(size))
     tau = np.empty((N, n))
     for start in range(0, N, size):
@@ -339,7 +330,7 @@ def inverse_dynamics_aligned(
         (int(coordinate[i]), float(model.joint_multiplier[i]), int(am.tau_row[i]))
         for i in np.flatnonzero(~own)
     ]
-    size = _chunk_size(N, model.n_joints)
+    size = _chunk_size(N)
     ws = _rows(am, _padded(size))
     tau = np.empty((N, model.nq))
     for start in range(0, N, size):
