@@ -71,6 +71,7 @@ VALID = {
     "valid_arm.urdf": 3,
     "fixed_chain.urdf": 4,
     "mimic_arm.urdf": 2,
+    "mimic_gripper.urdf": 4,
     "xacro_namespace_ok.urdf": 2,
     "missing_meshes.urdf": 2,
     "single_link.urdf": 0,

@@ -1,7 +1,9 @@
-"""Inverse dynamics of one state with few numpy calls: the Newton–Euler equations of SPEC §3
-over all joints at once, in the root frame, so that the number of numpy calls does not grow
-with the number of joints (only the pose chain does, as log₂ of the tree depth).
-:func:`urdfdyn.inverse_dynamics` takes it for a single state, q of shape (nq,).
+"""Inverse dynamics and the mass matrix of one state with few numpy calls: the Newton–Euler
+equations of SPEC §3 (and Property 2 with composite inertias, :func:`mass_matrix_one`) over
+all joints at once, in the root frame, so that the number of numpy calls does not grow with
+the number of joints (only the pose chain does, as log₂ of the tree depth).
+:func:`urdfdyn.inverse_dynamics` and :func:`urdfdyn.mass_matrix` take it for a single state,
+q of shape (nq,); forward dynamics of one state uses both.
 
 For one state the recursion of :mod:`urdfdyn.fast` costs a few hundred small numpy calls;
 here the same equations are sums over the ancestry, which are matrix products with the

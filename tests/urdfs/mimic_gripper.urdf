@@ -1,8 +1,5 @@
 <?xml version="1.0"?>
-<!-- An arm with a gripper whose mimic fingers are leaves beside their coordinate's leaf:
-     two prismatic fingers (multiplier -0.5, offset 0.01), one revolute finger (multiplier 2),
-     and a second branch beside the hand. Used by tests/test_fast_crba.py for the merge of
-     mimic leaves. -->
+<!-- An arm whose gripper has mimic leaves beside their coordinate's leaf: prismatic fingers (multiplier -0.5, offset 0.01), a revolute one (multiplier 2), a branch beside the hand; used by test_fast_crba.py for the merge of mimic leaves. -->
 <robot name="mimic_gripper">
   <link name="base"/>
   <link name="arm">
