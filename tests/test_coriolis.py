@@ -85,6 +85,35 @@ def test_equals_christoffel_reference(model, monkeypatch):
     assert err <= TOL, f"{model.name}: Coriolis matrix vs Γ·q̇: relative error {err:.2e}"
 
 
+@pytest.mark.parametrize(
+    "model",
+    _loadable()
+    + _notes_robots()
+    + [
+        pytest.param(urdfdyn.load(Path(__file__).parent / "urdfs" / name), id=name)
+        for name in ("mimic_arm.urdf", "mimic_gripper.urdf")
+    ],
+)
+def test_one_state_equals_christoffel_reference(model):
+    # One state (shapes (nq,)) takes the root-frame path of urdfdyn.fast_small.
+    q, qd, _ = random_states(model, 3, seed=9)
+    reference = _reference(model, q, qd)
+    for k in range(len(q)):
+        C = lagrangian.coriolis_matrix(model, q[k], qd[k])
+        assert C.shape == (model.nq, model.nq), f"{model.name}: one-state C shape {C.shape}"
+        err = _rel(C, reference[k])
+        assert err <= TOL, f"{model.name}: one-state Coriolis matrix vs Γ·q̇: {err:.2e}"
+    np.testing.assert_array_equal(
+        lagrangian.coriolis_matrix(model, q[0].tolist(), qd[0].tolist()),
+        lagrangian.coriolis_matrix(model, q[0], qd[0]),
+    )
+    if model.nq:
+        bad = qd[0].copy()
+        bad[0] = np.inf
+        with pytest.raises(urdfdyn.TrajectoryError, match="qd: non-finite"):
+            lagrangian.coriolis_matrix(model, q[0], bad)
+
+
 def test_planar_closed_form():
     # SPEC §7: C = [[−β s₂ q̇₂, −β s₂ (q̇₁ + q̇₂)], [β s₂ q̇₁, 0]], the Christoffel matrix.
     rng = np.random.default_rng(8)

@@ -1,9 +1,11 @@
-"""Inverse dynamics and the mass matrix of one state with few numpy calls: the Newton–Euler
-equations of SPEC §3 (and Property 2 with composite inertias, :func:`mass_matrix_one`) over
-all joints at once, in the root frame, so that the number of numpy calls does not grow with
-the number of joints (only the pose chain does, as log₂ of the tree depth).
-:func:`urdfdyn.inverse_dynamics` and :func:`urdfdyn.mass_matrix` take it for a single state,
-q of shape (nq,); forward dynamics of one state uses both.
+"""Inverse dynamics, the mass matrix and the Coriolis matrix of one state with few numpy
+calls: the Newton–Euler equations of SPEC §3 (Property 2 with composite inertias,
+:func:`mass_matrix_one`; the composite Christoffel formulas of :mod:`urdfdyn.coriolis`,
+:func:`coriolis_matrix_one`) over all joints at once, in the root frame, so that the number
+of numpy calls does not grow with the number of joints (only the pose chain does, as log₂
+of the tree depth). :func:`urdfdyn.inverse_dynamics`, :func:`urdfdyn.mass_matrix` and
+:func:`urdfdyn.coriolis_matrix` take it for a single state, q of shape (nq,); forward
+dynamics of one state uses the first two.
 
 For one state the recursion of :mod:`urdfdyn.fast` costs a few hundred small numpy calls;
 here the same equations are sums over the ancestry, which are matrix products with the
@@ -73,7 +75,9 @@ class SmallModel:
     (q, 1) reads, and only its columns of the bases; ``inertia`` (n, 6, 6) the body
     inertias Π Mᵢ Π in the aligned frames; ``joint_twist_entries`` (6 n,) the entries of the
     flattened P[:n] that are S̃ᵢ; ``coordinate`` the coordinate matrix S (n, nq), None when
-    it is the identity."""
+    it is the identity. For the Coriolis matrix, linear maps of the swapped rows:
+    ``ad_matrix`` (6, 36) with vec(ad̃(x)) = x ad_matrix (ad̃(x) = Π ad_{Πx} Π), and
+    ``momentum_matrix`` (6, 36) with vec(X̃(h)) = h momentum_matrix, X̃(h) s = −ad̃(s)ᵀ h."""
 
     nq: int
     n: int
@@ -92,6 +96,8 @@ class SmallModel:
     inertia: Array
     joint_twist_entries: NDArray[np.int64]
     coordinate: Array | None
+    ad_matrix: Array
+    momentum_matrix: Array
 
 
 _SMALL: dict[int, tuple[weakref.ref[Model], SmallModel]] = {}
@@ -198,6 +204,13 @@ def small_model(model: Model) -> SmallModel:
         coordinate=None
         if n == nq and np.array_equal(model.coordinate_matrix, np.eye(n))
         else model.coordinate_matrix.copy(),
+        ad_matrix=np.stack([ad(e[k])[SWAP][:, SWAP].ravel() for k in SWAP]),
+        momentum_matrix=np.stack(
+            [
+                -np.stack([ad(e[k])[SWAP][:, SWAP][r] for k in SWAP], axis=1).ravel()
+                for r in range(6)
+            ]
+        ),
     )
     key = id(model)
     _SMALL[key] = (weakref.ref(model, lambda _, key=key: _SMALL.pop(key, None)), result)
@@ -287,6 +300,66 @@ def mass_matrix_one(model: Model, q: object) -> Array | None:
     # M_q = Sᵀ M_θ S, symmetric to the bit
     M = sm.coordinate.T.dot(M).dot(sm.coordinate)
     return 0.5 * (M + M.T)
+
+
+def coriolis_matrix_one(model: Model, q: object, qd: object) -> Array | None:
+    """C(q, q̇) (nq, nq) for one state q, qd, float64 arrays (nq,); None when the state is not
+    that or an entry is not finite (the caller's batch_states then converts it or names it).
+
+    The composite formulas of :mod:`urdfdyn.coriolis` with sums over the ancestry as matrix
+    products, in the root frame (swapped rows): V = Aᵀ (S̃ θ̇), Ṡⱼ = ad̃_{Vⱼ} S̃ⱼ; per body
+    Ĩ = P M̃ Pᵀ, İ = −(Ĩ ad̃_V + (Ĩ ad̃_V)ᵀ), h = Ĩ V, summed over each subtree (Ic, İc, hc);
+    Bc = ½ (İc + X̃(hc)); Fⱼ = Icⱼ Ṡⱼ + Bcⱼ S̃ⱼ, Pⱼ = Icⱼ S̃ⱼ, Gⱼ = Bcⱼᵀ S̃ⱼ; for i carrying j
+    C_ij = S̃ᵢ · Fⱼ and C_ji = Ṡᵢ · Pⱼ + S̃ᵢ · Gⱼ; C_q = Sᵀ C_θ S."""
+    sm = small_model(model)
+    one = (sm.nq,)
+    if not (
+        type(q) is type(qd) is np.ndarray
+        and q.shape == qd.shape == one  # type: ignore[attr-defined]
+        and q.dtype == qd.dtype == np.float64  # type: ignore[attr-defined]
+    ):
+        return None
+    x = np.concatenate((q, _ONE, qd))  # type: ignore[arg-type]
+    if np.count_nonzero(np.isfinite(x)) < len(x):
+        return None
+    n, nq = sm.n, sm.nq
+    y = x[: nq + 1].dot(sm.position_map)
+    turns = y.view(np.complex128)[0 : 4 * (n + 1) : 2]
+    np.exp(turns, out=turns)
+    P = _poses(sm, y)[:n]
+    S = P.reshape(n * 36).take(sm.joint_twist_entries).reshape(n, 6)
+    theta_d = x[nq + 1 :] if sm.coordinate is None else sm.coordinate.dot(x[nq + 1 :])
+    # body twists V = Aᵀ (S̃ θ̇), their ad̃ and Ṡⱼ = ad̃_{Vⱼ} S̃ⱼ
+    V = sm.descent_joints.dot(S * theta_d.reshape(n, 1))
+    ad_V = V.dot(sm.ad_matrix).reshape(n, 6, 6)
+    S_d = (ad_V @ S.reshape(n, 6, 1)).reshape(n, 6)
+    # per body Ĩ, Ĩ ad̃_V, h = Ĩ V, then their sums over each subtree
+    inertia = P @ sm.inertia @ P.transpose(0, 2, 1)
+    body = np.empty((n, 78))
+    np.matmul(inertia, ad_V, out=body[:, :36].reshape(n, 6, 6))
+    body[:, 36:72] = inertia.reshape(n, 36)
+    np.matmul(inertia, V.reshape(n, 6, 1), out=body[:, 72:].reshape(n, 6, 1))
+    composite = sm.ancestry.dot(body)
+    I_ad = composite[:, :36].reshape(n, 6, 6)
+    Ic = composite[:, 36:72].reshape(n, 6, 6)
+    # Bc = ½ (İc + X̃(hc)), İc = −(Ic ad + (Ic ad)ᵀ) summed
+    Bc = composite[:, 72:].dot(sm.momentum_matrix).reshape(n, 6, 6)
+    Bc -= I_ad
+    Bc -= I_ad.transpose(0, 2, 1)
+    Bc *= 0.5
+    # F = Ic Ṡ + Bc S̃, P = Ic S̃, G = Bcᵀ S̃
+    twists = np.stack((S_d, S), axis=2)  # (n, 6, 2)
+    IcS = Ic @ twists
+    F = IcS[:, :, 0] + (Bc @ S.reshape(n, 6, 1)).reshape(n, 6)
+    G = (S.reshape(n, 1, 6) @ Bc).reshape(n, 6)
+    # U_ij = S̃ᵢ · Fⱼ (C_ij), W_ij = Ṡᵢ · Pⱼ + S̃ᵢ · Gⱼ (C_ji), for i carrying j
+    U = sm.ancestry * S.dot(F.T)
+    W = sm.ancestry * (S_d.dot(IcS[:, :, 1].T) + S.dot(G.T))
+    C = U + W.T
+    C.reshape(n * n)[:: n + 1] -= U.reshape(n * n)[:: n + 1]
+    if sm.coordinate is None:
+        return C
+    return sm.coordinate.T.dot(C).dot(sm.coordinate)
 
 
 def _poses(sm: SmallModel, y: Array) -> Array:

@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from .coriolis import coriolis_matrix_chunked
 from .dynamics import GRAVITY, batch_states
 from .fast_crba import mass_matrix_aligned
-from .fast_small import mass_matrix_one
+from .fast_small import coriolis_matrix_one, mass_matrix_one
 from .kinematics import ancestry, forward_pass, joint_poses, spatial_joint_twists
 from .model import Model
 from .spatial import adjoint, bracket, inverse
@@ -121,8 +121,16 @@ def coriolis_matrix(model: Model, q: ArrayLike, qd: ArrayLike) -> Array:
     which Ṁ − 2C is skew-symmetric (Pinocchio's ``computeCoriolisMatrix``).
 
     Computed in O(n²) per sample from composite inertias (:mod:`urdfdyn.coriolis`); equal to
-    Γ·qd from :func:`christoffel_symbols` to rounding."""
+    Γ·qd from :func:`christoffel_symbols` to rounding. One state (shapes (nq,)) takes a
+    low-latency path with the same formulas in few numpy calls
+    (:func:`urdfdyn.fast_small.coriolis_matrix_one`)."""
+    C = coriolis_matrix_one(model, q, qd)
+    if C is not None:
+        return C
     q, qd = batch_states(model, q=q, qd=qd)
+    if q.ndim == 1:
+        # a converted one state (lists, other dtypes): the small path
+        return coriolis_matrix_one(model, q, qd)  # type: ignore[return-value]
     batch, nq = q.shape[:-1], model.nq
     N = int(np.prod(batch))
     C = coriolis_matrix_chunked(model, q.reshape(N, nq), qd.reshape(N, nq))
