@@ -150,7 +150,8 @@ class CrbaModel:
     coordinates' joints come first (the Panda's fingers); ``leaf_diagonal`` (n,): M_aa of a
     leaf, ξᵀ I ξ plus multiplier² × that of each joint merged into it; ``mimic``: (joint,
     coordinate's joint, multiplier) of every other coupled mimic joint, merged at the end;
-    ``theta_is_q``: θ = q (no coupling, no offsets); ``between_lower``,
+    ``theta_is_q``: θ = q (no coupling, no offsets), else θ = ``coordinate`` q + ``offset``
+    ((n, nq), (n, 1) or None); ``sliding_leaves``: the prismatic leaves; ``between_lower``,
     ``between_merged``: (rows, columns) between branches, in the lower triangle, in the rows
     and columns that mimic joints merge into."""
 
@@ -172,6 +173,9 @@ class CrbaModel:
     leaf_diagonal: NDArray[np.float64]
     mimic: tuple[tuple[int, int, float], ...]
     theta_is_q: bool
+    coordinate: Array
+    offset: Array | None
+    sliding_leaves: NDArray[np.int64]
     between_lower: tuple[NDArray[np.int64], NDArray[np.int64]]
     between_merged: tuple[NDArray[np.int64], NDArray[np.int64]]
 
@@ -330,6 +334,9 @@ def crba_model(model: Model) -> CrbaModel:
         mimic=mimic,
         between_lower=between_lower,
         between_merged=between_merged,
+        coordinate=model.coordinate_matrix.copy(),
+        offset=model.joint_offset[:, None].copy() if np.any(model.joint_offset) else None,
+        sliding_leaves=np.flatnonzero(leaf & ~revolute),
         theta_is_q=bool(
             np.array_equal(model.joint_coordinate, np.arange(n))
             and np.all(model.joint_multiplier == 1.0)
@@ -411,10 +418,15 @@ def _chunks(
             blocks[B][K.between_merged] = 0.0
         elif for_cholesky:
             blocks[B][K.between_lower] = 0.0
-        # θ (n, B) = q when every joint is its own coordinate.
-        q_rows = q[start:stop] if K.theta_is_q else model.joint_positions(q[start:stop])
+        # θ (n, B) = S q + offset as rows, θ = 0 past the samples (S q is exact: one
+        # nonzero term per row).
         theta = np.zeros((n, B))
-        theta[:, : stop - start] = q_rows.T
+        if K.theta_is_q:
+            theta[:, : stop - start] = q[start:stop].T
+        else:
+            np.matmul(K.coordinate, q[start:stop].T, out=theta[:, : stop - start])
+            if K.offset is not None:
+                theta[:, : stop - start] += K.offset
         M = joint_mass_matrix(K, theta, blocks[B], scratch, upper=not lower_only)
         yield slice(start, stop), coordinate_mass_matrix(K, M)
 
@@ -472,26 +484,31 @@ def joint_mass_matrix(
         if scratch is not None:
             scratch[B] = work
     trig, Ic, F_rows = work if scratch is None else scratch[B]
-    # cos θ, sin θ from t = tan(θ/2): (1 − t², 2t) / (1 + t²), to an ulp (numpy's float64
-    # tan is vectorized, its cos and sin are not: a tenth of the time).
-    t = np.tan(0.5 * theta)
-    t_sq = t * t
-    inv = 1.0 / (1.0 + t_sq)
-    # trig[i] (5, B): z = (cos θ, sin θ, cos 2θ, sin 2θ, 1) of joint i.
-    c, s = trig[:, 0], trig[:, 1]
-    np.multiply(1.0 - t_sq, inv, out=c)
-    np.multiply(2.0 * t, inv, out=s)
-    # cos 2θ, sin 2θ for the rotational inertias.
-    np.multiply(c - s, c + s, out=trig[:, 2])
-    np.multiply(2.0 * c, s, out=trig[:, 3])
+    # cos θ, sin θ from t = tan(θ/2) (numpy's float64 tan is vectorized, its cos and sin
+    # are not: a tenth of the time): w = 2 / (1 + t²), sin θ = t w, cos θ = 1 − t² w, in
+    # place in trig[i] (5, B): z = (cos θ, sin θ, cos 2θ, sin 2θ, 1) of joint i.
+    c, s, c2, s2 = trig[:, 0], trig[:, 1], trig[:, 2], trig[:, 3]
+    np.multiply(theta, 0.5, out=s)
+    np.tan(s, out=s)
+    np.multiply(s, s, out=c)
+    np.add(c, 1.0, out=c2)
+    np.divide(2.0, c2, out=c2)
+    np.multiply(s, c2, out=s)
+    np.multiply(c, c2, out=c)
+    np.subtract(1.0, c, out=c)
+    # cos 2θ = (c − s)(c + s), sin 2θ = 2 c s for the rotational inertias.
+    np.subtract(c, s, out=c2)
+    np.add(c, s, out=s2)
+    np.multiply(c2, s2, out=c2)
+    np.multiply(c, s, out=s2)
+    np.multiply(s2, 2.0, out=s2)
     trig[:, 4] = 1.0
     # A sliding leaf's z = (d, d², 0, 0, 1).
-    sliding_leaf = np.flatnonzero(K.leaf & ~K.revolute)
-    if len(sliding_leaf):
-        d = theta[sliding_leaf]
-        trig[sliding_leaf, 0] = d
-        trig[sliding_leaf, 1] = d * d
-        trig[sliding_leaf, 2:4] = 0.0
+    if len(K.sliding_leaves):
+        d = theta[K.sliding_leaves]
+        trig[K.sliding_leaves, 0] = d
+        trig[K.sliding_leaves, 1] = d * d
+        trig[K.sliding_leaves, 2:4] = 0.0
     # Ic[i] (25, B): extended rows of the composite inertia: parameters (0..9), turn products
     # (10..23), 1 (24). Parents are written by a child; leaves are their constant body.
     Ic[:, 24] = 1.0
