@@ -158,22 +158,27 @@ def test_mimic_leaves_are_merged_into_their_coordinates_column(erd_dir):
         got = {a: [j for j, _ in joints] for a, joints in enumerate(K.merged) if joints}
         assert got == merged, f"{model.name}: merged mimic leaves {got}"
         assert K.mimic == (), f"{model.name}: mimic joints left to merge at the end"
-        q, qd, tau = random_states(model, 50, seed=21)
-        err = _relative_error(
-            lagrangian.mass_matrix(model, q), lagrangian._mass_matrix_property2(model, q)
-        )
-        assert err <= TOLERANCE, f"{model.name}: merged mass matrix differs by {err:.2e}"
-        err = _relative_error(
-            urdfdyn.forward_dynamics(model, q, qd, tau),
-            dynamics._forward_dynamics_reference(model, q, qd, tau),
-        )
-        assert err <= 1e-10, f"{model.name}: merged forward dynamics differs by {err:.2e}"
+        _check_against_references(model, *random_states(model, 50, seed=21), "merged")
     # A mimic joint that is not a leaf beside a leaf keeps the merge at the end.
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", urdfdyn.UrdfWarning)
         arm = urdfdyn.load(Path(__file__).parent / "urdfs" / "mimic_arm.urdf")
     K = fast_crba.crba_model(arm)
     assert K.mimic and not any(K.merged), "mimic_arm: a non-leaf mimic joint was merged"
+
+
+def _check_against_references(model, q, qd, tau, what):
+    """M against Property 2 (TOLERANCE) and forward dynamics against the Cholesky reference
+    (1e-10), for the batch q, qd, tau; ``what`` names the case in the messages."""
+    err = _relative_error(
+        lagrangian.mass_matrix(model, q), lagrangian._mass_matrix_property2(model, q)
+    )
+    assert err <= TOLERANCE, f"{model.name}: mass matrix ({what}) differs by {err:.2e}"
+    err = _relative_error(
+        urdfdyn.forward_dynamics(model, q, qd, tau),
+        dynamics._forward_dynamics_reference(model, q, qd, tau),
+    )
+    assert err <= 1e-10, f"{model.name}: forward dynamics ({what}) differs by {err:.2e}"
 
 
 def _model(erd_dir, relative, mimic=True):
@@ -335,15 +340,7 @@ def test_working_arrays_kept_between_calls(erd_dir):
         calls.append((model, q, qd, tau))
 
     def check(model, q, qd, tau):
-        err = _relative_error(
-            lagrangian.mass_matrix(model, q), lagrangian._mass_matrix_property2(model, q)
-        )
-        assert err <= TOLERANCE, f"{model.name}: mass matrix after reuse differs by {err:.2e}"
-        err = _relative_error(
-            urdfdyn.forward_dynamics(model, q, qd, tau),
-            dynamics._forward_dynamics_reference(model, q, qd, tau),
-        )
-        assert err <= 1e-10, f"{model.name}: forward dynamics after reuse differs by {err:.2e}"
+        _check_against_references(model, q, qd, tau, "after reuse")
 
     for call in calls + calls:
         check(*call)
