@@ -299,13 +299,16 @@ def test_batched_equals_per_sample(panda):
         panda, q.reshape(2, 3, -1), qd.reshape(2, 3, -1), tau.reshape(2, 3, -1), c
     )
     assert qdd.shape == (2, 3, panda.nq) and lam.shape == (2, 3, 6)
-    # One state takes the low-latency inverse dynamics path, a batch the chunked one: the
-    # same equations, so equal to rounding relative to each quantity's scale.
+    # One state takes the low-latency paths (urdfdyn.fast_small), a batch the chunked ones:
+    # the same equations, so equal to rounding relative to each quantity's scale, which the
+    # solves amplify by up to the condition number of M (as in test_fast_crba).
+    cond = float(np.max(np.linalg.cond(urdfdyn.mass_matrix(panda, q))))
+    bound = max(1e-10, 1e-15 * cond)
     for i in range(6):
         qdd_i, lam_i = constrained_forward_dynamics(panda, q[i], qd[i], tau[i], c)
         for name, batched, single in (("qdd", qdd, qdd_i), ("lambda", lam, lam_i)):
             err = np.abs(batched.reshape(6, -1)[i] - single).max() / np.abs(single).max()
-            assert err < 1e-12, f"{name}, sample {i}: batched vs one state, rel. error {err:.1e}"
+            assert err < bound, f"{name}, sample {i}: batched vs one state, rel. error {err:.1e}"
 
 
 def test_redundant_constraints_raise_or_damp(panda):
