@@ -28,6 +28,13 @@ J̇ = ω̂ J − J ω̂ + 2 (c·v) I₃ − v cᵀ − c vᵀ. For a twist s = (
     Pⱼ = (m u + w × c,            c × u + J w)
 
 with (u, w) = Sⱼ, (u', w') = Ṡⱼ, τ the angular part of hcⱼ and (m, c, J, ċ, J̇) composite.
+J̇ and τ enter only through N = ½ J̇ − ½ τ̂ (½ J̇ w + ½ w × τ = N w and ½ J̇ w − ½ w × τ = Nᵀ w,
+J̇ symmetric, τ̂ skew), and with E = ½ tr(J) I − J (so that J = tr(E) I − E, E = Σ m r rᵀ for
+point masses), N = −ω̂ E + (c·v) I − v cᵀ = ω̂ J' + (c·v) I − v cᵀ, J' = J − ½ tr(J) I (for a
+point mass m at r moving at ṙ = v + ω × r: ½ J̇ − ½ τ̂ = m ((r·ṙ) I − ṙ rᵀ)). N is linear in
+the body like J, so each body stores (c, J, ċ, N) and the composites are their sums:
+
+    Fⱼ = (m u' + w' × c + w × ċ, c × u' + J w' + N w),    Gⱼ = (0, ċ × u + Nᵀ w).
 
 Coupled mimic joints map to coordinates by C_q = Kᵀ C_θ K (K the coordinate matrix). When
 every mimic joint j is a leaf beside its coordinate's joint a (a leaf too, as the Panda's
@@ -44,7 +51,9 @@ Arrangement for throughput (as in :mod:`urdfdyn.fast`):
 2. everything else on (component, joint, sample) arrays, one contiguous row per component
    (numpy's operations on strided or broadcast rows cost about twice as much), so that each
    formula above is a few vector operations over all joints and samples; the terms in w
-   only over the joints up to the last revolute one (w = 0 for a prismatic joint);
+   only over the joints up to the last revolute one (w = 0 for a prismatic joint), Ṡᵢ not
+   for root joints (Ṡᵢ = [Sᵢ θ̇ᵢ, Sᵢ] = 0), Pⱼ and Gⱼ not for them either (no ancestor: not
+   read);
 3. the pair products as B small (k × 6)(6 × k) and (k × 9)(9 × k) matrix products, which
    leave the result samples-first;
 4. chunks of equal width, a multiple of ``WIDTH`` samples, near ``CHUNK_ROWS // n`` (or fewer,
@@ -89,7 +98,10 @@ class CoriolisConstants:
     (n,), ``moment`` (n, 3) first moment m r, ``inertia_com`` (n, 3, 3) rotational inertia
     about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless
     body); ``revolute`` (n,), ``prismatic`` the indices of the prismatic joints, ``turning``
-    one past the last revolute joint (the joints from it on have w = 0),
+    one past the last revolute joint (the joints from it on have w = 0), ``rates`` the span
+    (first, one past the last) of the joints with a parent (Ṡᵢ = 0 on the others),
+    ``carriers`` that of the joints that carry another joint (wᵢ read in the pairs C_ji),
+    ``carried`` the first joint with a parent (Pⱼ, Gⱼ from it on),
     ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,); ``lower_runs`` the entries
     (i, j) of an n × n matrix where j strictly carries i
     (:func:`~urdfdyn.kinematics.ancestry`), ``unrelated_runs`` those where neither carries
@@ -120,6 +132,9 @@ class CoriolisConstants:
     primary_first: bool
     mimic: tuple[tuple[int, int, float], ...]
     turning: int
+    rates: tuple[int, int]
+    carriers: tuple[int, int]
+    carried: int
     leaf_mimic: bool
     merged_joints: tuple[int, ...]
     merged_lower_runs: tuple[tuple[int, int, int], ...]
@@ -139,6 +154,12 @@ def _runs(mask: NDArray[np.bool_]) -> tuple[tuple[int, int, int], ...]:
         edges = np.flatnonzero(np.diff(np.concatenate([[False], entries, [False]]).astype(int)))
         runs += [(row, int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
     return tuple(runs)
+
+
+def _span(mask: NDArray[np.bool_]) -> tuple[int, int]:
+    """(first, one past the last) true entry of mask, (0, 0) if none."""
+    true = np.flatnonzero(mask)
+    return (int(true[0]), int(true[-1]) + 1) if true.size else (0, 0)
 
 
 def constants(model: Model) -> CoriolisConstants:
@@ -204,6 +225,9 @@ def constants(model: Model) -> CoriolisConstants:
         bool(np.array_equal(primary, np.arange(model.nq))),
         mimic,
         int(np.flatnonzero(revolute)[-1]) + 1 if revolute.any() else 0,
+        _span(parent >= 0),
+        _span(~leaf),
+        int(np.argmax(parent >= 0)) if np.any(parent >= 0) else n,
         leaf_mimic,
         tuple(sorted({a for _, a, _ in mimic})),
         _runs((carries_q & ~np.eye(model.nq, dtype=bool)).T),
@@ -284,6 +308,8 @@ def _take_working_arrays(cc: CoriolisConstants, W: int) -> dict[str, Array]:
     if entry is not None and entry[0] is cc and entry[1] == W:
         return entry[2]
     work = _scratch(len(cc.parent), W)
+    # Ṡᵢ and wᵢ are written on cc.rates and cc.carriers only: 0 on the other joints.
+    work["Sd"][...] = 0.0
     for name in ("mass", "inverse_mass", "composite_mass"):
         work[name][...] = getattr(cc, name)[:, None]
     return work
@@ -315,7 +341,8 @@ _SHAPES = {
     "V": (6, "n", "B"),
     "Sd": (9, "n", "B"),
     "Q": (21, "n", "B"),
-    "wJ": (3, 3, "n", "B"),
+    "shifted": (3, "n", "B"),
+    "tmp": ("n", "B"),
     "F": (6, "n", "B"),
     "PG": (9, "n", "B"),
     "a3": (3, "n", "B"),
@@ -326,8 +353,6 @@ _SHAPES = {
     "mass": ("n", "B"),
     "inverse_mass": ("n", "B"),
     "composite_mass": ("n", "B"),
-    "half_Jd_w": (3, "n", "B"),
-    "half_w_tau": (3, "n", "B"),
     "C": ("B", "n", "n"),
     "lower": ("B", "n", "n"),
 }
@@ -387,6 +412,14 @@ def _sym_matvec_add(J: Array, w: Array, out: Array) -> Array:
         out[a] += J[e[0]] * w[0]
         out[a] += J[e[1]] * w[1]
         out[a] += J[e[2]] * w[2]
+    return out
+
+
+def _matvec_add(N: Array, w: Array, out: Array) -> Array:
+    """out += N w for N (3, 3, n, B) and w (3, n, B)."""
+    for a in range(3):
+        for b in range(3):
+            out[a] += N[a, b] * w[b]
     return out
 
 
@@ -462,19 +495,22 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
             V[:, i] += V[:, par]
     v, omega = V[:3], V[3:]
 
-    # Ṡᵢ = [Vᵢ, Sᵢ] = (ω × u + v × w, ω × w); with wᵢ beside it for the pair products.
+    # Ṡᵢ = [Vᵢ, Sᵢ] = (ω × u + v × w, ω × w), with wᵢ beside it, for the pair products C_ji
+    # (i strictly carrying j) and Fⱼ: on the joints cc.rates only (the others are roots, with
+    # Ṡᵢ = [Sᵢ θ̇ᵢ, Sᵢ] = 0: their rows stay 0 from _take_working_arrays), wᵢ on cc.carriers
+    # (those that carry another joint). (w = 0 for the prismatic joints from cc.turning on:
+    # their terms in w are left out.)
     Sd = work["Sd"]
-    ud, wd = Sd[:3], Sd[3:6]
-    # (w = 0 for the prismatic joints from cc.turning on: their terms in w are left out.)
     r = cc.turning
-    _cross(omega, u, out=ud)
-    _cross_add(v[:, :r], w[:, :r], out=ud[:, :r])
-    _cross(omega[:, :r], w[:, :r], out=wd[:, :r])
-    wd[:, r:] = 0.0
-    Sd[6:] = w
+    lo, hi = cc.rates
+    rw = max(lo, min(hi, r))
+    _cross(omega[:, lo:hi], u[:, lo:hi], out=Sd[:3, lo:hi])
+    _cross_add(v[:, lo:rw], w[:, lo:rw], out=Sd[:3, lo:rw])
+    _cross(omega[:, lo:rw], w[:, lo:rw], out=Sd[3:6, lo:rw])
+    Sd[6:, slice(*cc.carriers)] = w[:, slice(*cc.carriers)]
 
     # Body inertias in the root frame, stored with their motion in Q (21, n, B) as
-    # c (0:3), J (3:9), ċ (9:12), ½J̇ (12:18), τ (18:21).
+    # c (0:3), J (3:9), ċ (9:12), N (12:21, N[a, b] at 12 + 3a + b).
     Q = work["Q"]
     # c = m p + R c' (first moment about the root origin)
     moment = Q[0:3]
@@ -491,63 +527,69 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
         if a == b:
             J[row] += cc2
 
-    # Their motion: ċ = m v + ω × c (the linear momentum), J̇ = ω̂J − Jω̂ + 2(c·v)I − v cᵀ − c vᵀ,
-    # and the angular momentum τ = c × v + J ω.
+    # Their motion: ċ = m v + ω × c (the linear momentum), and N = ½J̇ − ½τ̂ (τ the angular
+    # momentum), which is ω̂J' + (c·v)I − v cᵀ with J' = J − ½ tr(J) I (module docstring).
     moment_d = Q[9:12]
     _cross(omega, moment, out=moment_d)
     moment_d += m * v
-    wJ = work["wJ"]  # wJ[a, b] = (ω̂J)_ab = ω_{a+1} J_{a+2,b} − ω_{a+2} J_{a+1,b}
+    N = Q[12:21].reshape(3, 3, n, B)
+    tmp = work["tmp"]
+    # The diagonal of J' (its other entries are J's).
+    shifted = work["shifted"]
+    half_trace = np.add(J[0], J[1], out=tmp)
+    half_trace += J[2]
+    half_trace *= 0.5
+    for a in range(3):
+        np.subtract(J[a], half_trace, out=shifted[a])
+
+    def J_shifted(a: int, b: int) -> Array:
+        return shifted[a] if a == b else J[ENTRY[a][b]]
+
+    cv = np.multiply(moment, v, out=work["a3"])  # cv[k] = c_k v_k
     for a in range(3):
         a1, a2 = (a + 1) % 3, (a + 2) % 3
         for b in range(3):
-            np.multiply(omega[a1], J[ENTRY[a2][b]], out=wJ[a, b])
-            wJ[a, b] -= omega[a2] * J[ENTRY[a1][b]]
-    # ½J̇ (J̇ enters only as ½J̇ w): off the diagonal ½((ω̂J)_ab + (ω̂J)_ba − v_a c_b − c_a v_b),
-    # on it (ω̂J)_aa + c_{a+1} v_{a+1} + c_{a+2} v_{a+2}.
-    half_Jd = Q[12:18]
-    cv = np.multiply(moment, v, out=work["a3"])  # cv[k] = c_k v_k
-    for row, (a, b) in enumerate(SYM):
-        if a == b:
-            np.add(wJ[a, a], cv[(a + 1) % 3], out=half_Jd[row])
-            half_Jd[row] += cv[(a + 2) % 3]
-        else:
-            np.add(wJ[a, b], wJ[b, a], out=half_Jd[row])
-            half_Jd[row] -= v[a] * moment[b]
-            half_Jd[row] -= moment[a] * v[b]
-            half_Jd[row] *= 0.5
-    tau = Q[18:21]
-    _cross(moment, v, out=tau)
-    _sym_matvec_add(J, omega, out=tau)
+            # (ω̂J')_ab = ω_{a+1} J'_{a+2,b} − ω_{a+2} J'_{a+1,b}; on the diagonal
+            # (c·v − v_a c_a) = c_{a+1} v_{a+1} + c_{a+2} v_{a+2}, off it − v_a c_b.
+            np.multiply(omega[a1], J_shifted(a2, b), out=N[a, b])
+            N[a, b] -= np.multiply(omega[a2], J_shifted(a1, b), out=tmp)
+            if a == b:
+                N[a, a] += cv[a1]
+                N[a, a] += cv[a2]
+            else:
+                N[a, b] -= np.multiply(v[a], moment[b], out=tmp)
 
-    # Composites from the leaves inward: (c, J, ċ, ½J̇, τ) summed over each subtree.
+    # Composites from the leaves inward: (c, J, ċ, N) summed over each subtree.
     for i in reversed(range(n)):
         par = cc.parent[i]
         if par >= 0:
             Q[:, par] += Q[:, i]
     mc = work["composite_mass"]
 
-    # Fⱼ = Icⱼ Ṡⱼ + Bcⱼ Sⱼ, Gⱼ = Bcⱼᵀ Sⱼ (angular part; linear part 0), Pⱼ = Icⱼ Sⱼ.
-    # Their terms in w on the joints before cc.turning only (w = 0 beyond).
-    wr, wdr, mr, mdr = w[:, :r], wd[:, :r], moment[:, :r], moment_d[:, :r]
-    half_Jd_w = _sym_matvec(half_Jd[:, :r], wr, out=work["half_Jd_w"][:, :r])
-    half_w_tau = _cross(wr, tau[:, :r], out=work["half_w_tau"][:, :r])
-    half_w_tau *= 0.5
+    # Fⱼ = Icⱼ Ṡⱼ + Bcⱼ Sⱼ = (m u' + w' × c + w × ċ, c × u' + J w' + N w),
+    # Pⱼ = Icⱼ Sⱼ = (m u + w × c, c × u + J w), Gⱼ = Bcⱼᵀ Sⱼ = (0, ċ × u + Nᵀ w); their terms
+    # in w on the joints before cc.turning only (w = 0 beyond), Pⱼ and Gⱼ on the joints
+    # from cc.carried on (the others have no ancestor: unused).
+    ud, wd = Sd[:3], Sd[3:6]
     F = work["F"]
-    np.multiply(mc, ud, out=F[:3])
-    _cross_add(wdr, mr, out=F[:3, :r])
-    _cross_add(wr, mdr, out=F[:3, :r])
+    for k in range(3):
+        np.multiply(mc, ud[k], out=F[k])
+    _cross_add(wd[:, :r], moment[:, :r], out=F[:3, :r])
+    _cross_add(w[:, :r], moment_d[:, :r], out=F[:3, :r])
     _cross(moment, ud, out=F[3:])
-    F[3:, :r] += half_Jd_w
-    F[3:, :r] += half_w_tau
-    _sym_matvec_add(J[:, :r], wdr, out=F[3:, :r])
-    PG = work["PG"]
-    np.multiply(mc, u, out=PG[:3])
-    _cross_add(wr, mr, out=PG[:3, :r])
+    _sym_matvec_add(J[:, :r], wd[:, :r], out=F[3:, :r])
+    _matvec_add(N[:, :, :r], w[:, :r], out=F[3:, :r])
+    lo = cc.carried
+    rl = max(lo, r)
+    PG = work["PG"][:, lo:]
+    u, w, moment, moment_d = u[:, lo:], w[:, lo:], moment[:, lo:], moment_d[:, lo:]
+    for k in range(3):
+        np.multiply(mc[lo:], u[k], out=PG[k])
+    _cross_add(w[:, : rl - lo], moment[:, : rl - lo], out=PG[:3, : rl - lo])
     _cross(moment, u, out=PG[3:6])
-    _sym_matvec_add(J[:, :r], wr, out=PG[3:6, :r])
+    _sym_matvec_add(J[:, lo:rl], w[:, : rl - lo], out=PG[3:6, : rl - lo])
     _cross(moment_d, u, out=PG[6:])
-    PG[6:, :r] += half_Jd_w
-    PG[6:, :r] -= half_w_tau
+    _matvec_add(N[:, :, lo:rl].transpose(1, 0, 2, 3), w[:, : rl - lo], out=PG[6:, : rl - lo])
 
 
 def _pairs(
