@@ -98,7 +98,9 @@ class CoriolisConstants:
     (n,), ``moment`` (n, 3) first moment m r, ``inertia_com`` (n, 3, 3) rotational inertia
     about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless
     body); ``revolute`` (n,), ``prismatic`` the indices of the prismatic joints, ``turning``
-    one past the last revolute joint (the joints from it on have w = 0), ``rates`` the span
+    one past the last revolute joint (the joints from it on have w = 0), ``subtree`` (n, n):
+    1 where the row's joint carries the column's (itself included), ``carried_by`` its
+    transpose, ``rates`` the span
     (first, one past the last) of the joints with a parent (Ṡᵢ = 0 on the others),
     ``carriers`` that of the joints that carry another joint (wᵢ read in the pairs C_ji),
     ``carried`` the first joint with a parent (Pⱼ, Gⱼ from it on),
@@ -132,6 +134,8 @@ class CoriolisConstants:
     primary_first: bool
     mimic: tuple[tuple[int, int, float], ...]
     turning: int
+    subtree: Array
+    carried_by: Array
     rates: tuple[int, int]
     carriers: tuple[int, int]
     carried: int
@@ -225,6 +229,8 @@ def constants(model: Model) -> CoriolisConstants:
         bool(np.array_equal(primary, np.arange(model.nq))),
         mimic,
         int(np.flatnonzero(revolute)[-1]) + 1 if revolute.any() else 0,
+        carries.astype(float),
+        carries.T.astype(float),
         _span(parent >= 0),
         _span(~leaf),
         int(np.argmax(parent >= 0)) if np.any(parent >= 0) else n,
@@ -341,6 +347,8 @@ _SHAPES = {
     "V": (6, "n", "B"),
     "Sd": (9, "n", "B"),
     "Q": (21, "n", "B"),
+    "Qc": (21, "n", "B"),
+    "S_rate": (6, "n", "B"),
     "shifted": (3, "n", "B"),
     "tmp": ("n", "B"),
     "F": (6, "n", "B"),
@@ -377,49 +385,47 @@ def _scratch(n: int, B: int) -> dict[str, Array]:
     return views
 
 
-def _cross(a: Array, b: Array, out: Array) -> Array:
-    """out = a × b for (3, n, B) component rows."""
+def _temporary(tmp: Array, like: Array) -> Array:
+    """A view of the flat buffer tmp shaped like ``like`` (the products of the helpers below
+    go there instead of a fresh array each)."""
+    return tmp[: like.size].reshape(like.shape)
+
+
+def _cross(a: Array, b: Array, out: Array, tmp: Array) -> Array:
+    """out = a × b for (3, n, B) component rows (tmp: a flat buffer of n B)."""
+    t = _temporary(tmp, out[0])
     for k in range(3):
         k1, k2 = (k + 1) % 3, (k + 2) % 3
         np.multiply(a[k1], b[k2], out=out[k])
-        out[k] -= a[k2] * b[k1]
+        out[k] -= np.multiply(a[k2], b[k1], out=t)
     return out
 
 
-def _cross_add(a: Array, b: Array, out: Array) -> Array:
+def _cross_add(a: Array, b: Array, out: Array, tmp: Array) -> Array:
     """out += a × b for (3, n, B) component rows."""
+    t = _temporary(tmp, out[0])
     for k in range(3):
         k1, k2 = (k + 1) % 3, (k + 2) % 3
-        out[k] += a[k1] * b[k2]
-        out[k] -= a[k2] * b[k1]
+        out[k] += np.multiply(a[k1], b[k2], out=t)
+        out[k] -= np.multiply(a[k2], b[k1], out=t)
     return out
 
 
-def _sym_matvec(J: Array, w: Array, out: Array) -> Array:
-    """out = J w for J (6, n, B) symmetric (rows SYM) and w (3, n, B)."""
-    for a in range(3):
-        e = ENTRY[a]
-        np.multiply(J[e[0]], w[0], out=out[a])
-        out[a] += J[e[1]] * w[1]
-        out[a] += J[e[2]] * w[2]
-    return out
-
-
-def _sym_matvec_add(J: Array, w: Array, out: Array) -> Array:
+def _sym_matvec_add(J: Array, w: Array, out: Array, tmp: Array) -> Array:
     """out += J w for J (6, n, B) symmetric (rows SYM) and w (3, n, B)."""
+    t = _temporary(tmp, out[0])
     for a in range(3):
-        e = ENTRY[a]
-        out[a] += J[e[0]] * w[0]
-        out[a] += J[e[1]] * w[1]
-        out[a] += J[e[2]] * w[2]
+        for b, row in enumerate(ENTRY[a]):
+            out[a] += np.multiply(J[row], w[b], out=t)
     return out
 
 
-def _matvec_add(N: Array, w: Array, out: Array) -> Array:
+def _matvec_add(N: Array, w: Array, out: Array, tmp: Array) -> Array:
     """out += N w for N (3, 3, n, B) and w (3, n, B)."""
+    t = _temporary(tmp, out[0])
     for a in range(3):
         for b in range(3):
-            out[a] += N[a, b] * w[b]
+            out[a] += np.multiply(N[a, b], w[b], out=t)
     return out
 
 
@@ -430,6 +436,8 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     it on (component, joint, sample) arrays, one contiguous row per component. A rotation is
     stored by its columns."""
     n, B = theta.shape
+    tmp = work["tmp"]  # (n, B) for products, also as a flat buffer
+    flat = tmp.reshape(-1)
     # cos θ, sin θ from t = tan(θ/2) (numpy vectorizes tan, not cos and sin): with
     # w = 2 / (1 + t²), sin θ = t w and cos θ = 1 − t² w.
     t = np.multiply(theta, 0.5, out=work["s"])
@@ -480,19 +488,18 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     # Joint twists Sᵢ = (u, w): revolute (p × a, a), prismatic (a, 0).
     S = work["S"]
     u, w = S[:3], S[3:]
-    _cross(p, axis, out=u)
+    _cross(p, axis, out=u, tmp=flat)
     w[...] = axis
     if cc.prismatic.size:
         u[:, cc.prismatic] = axis[:, cc.prismatic]
         w[:, cc.prismatic] = 0.0
 
-    # Body twists V_i = V_λ + Sᵢ θ̇ᵢ (V₀ = 0).
-    V = work["V"]
-    np.multiply(S, theta_d, out=V)
-    for i in range(n):
-        par = cc.parent[i]
-        if par >= 0:
-            V[:, i] += V[:, par]
+    # Body twists Vᵢ = Σ Sₗ θ̇ₗ over the joints l carrying i: one product with the constant
+    # ancestry matrix per component.
+    V, S_rate = work["V"], work["S_rate"]
+    for k in range(6):
+        np.multiply(S[k], theta_d, out=S_rate[k])
+    np.matmul(cc.carried_by, S_rate, out=V)
     v, omega = V[:3], V[3:]
 
     # Ṡᵢ = [Vᵢ, Sᵢ] = (ω × u + v × w, ω × w), with wᵢ beside it, for the pair products C_ji
@@ -504,20 +511,20 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     r = cc.turning
     lo, hi = cc.rates
     rw = max(lo, min(hi, r))
-    _cross(omega[:, lo:hi], u[:, lo:hi], out=Sd[:3, lo:hi])
-    _cross_add(v[:, lo:rw], w[:, lo:rw], out=Sd[:3, lo:rw])
-    _cross(omega[:, lo:rw], w[:, lo:rw], out=Sd[3:6, lo:rw])
+    _cross(omega[:, lo:hi], u[:, lo:hi], out=Sd[:3, lo:hi], tmp=flat)
+    _cross_add(v[:, lo:rw], w[:, lo:rw], out=Sd[:3, lo:rw], tmp=flat)
+    _cross(omega[:, lo:rw], w[:, lo:rw], out=Sd[3:6, lo:rw], tmp=flat)
     Sd[6:, slice(*cc.carriers)] = w[:, slice(*cc.carriers)]
 
     # Body inertias in the root frame, stored with their motion in Q (21, n, B) as
-    # c (0:3), J (3:9), ċ (9:12), N (12:21, N[a, b] at 12 + 3a + b).
+    # c (0:3), ċ (3:6), J (6:12), N (12:21, N[a, b] at 12 + 3a + b).
     Q = work["Q"]
     # c = m p + R c' (first moment about the root origin)
     moment = Q[0:3]
     np.multiply(m, p, out=moment)
     moment += d
     # J = R J'_com Rᵀ + (|c|² I − c cᵀ)/m.
-    J = Q[3:9]
+    J = Q[6:12]
     com = np.multiply(moment, work["inverse_mass"], out=work["a3"])
     cc2 = np.einsum("knb,knb->nb", com, moment)
     for row, (a, b) in enumerate(SYM):
@@ -529,11 +536,10 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
 
     # Their motion: ċ = m v + ω × c (the linear momentum), and N = ½J̇ − ½τ̂ (τ the angular
     # momentum), which is ω̂J' + (c·v)I − v cᵀ with J' = J − ½ tr(J) I (module docstring).
-    moment_d = Q[9:12]
-    _cross(omega, moment, out=moment_d)
+    moment_d = Q[3:6]
+    _cross(omega, moment, out=moment_d, tmp=flat)
     moment_d += m * v
     N = Q[12:21].reshape(3, 3, n, B)
-    tmp = work["tmp"]
     # The diagonal of J' (its other entries are J's).
     shifted = work["shifted"]
     half_trace = np.add(J[0], J[1], out=tmp)
@@ -559,11 +565,14 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
             else:
                 N[a, b] -= np.multiply(v[a], moment[b], out=tmp)
 
-    # Composites from the leaves inward: (c, J, ċ, N) summed over each subtree.
-    for i in reversed(range(n)):
-        par = cc.parent[i]
-        if par >= 0:
-            Q[:, par] += Q[:, i]
+    # Composites: (c, ċ, J, N) summed over each subtree, one product with the constant
+    # subtree matrix per component; J and N only on the joints before cc.turning (read in
+    # the terms in w only).
+    Qc = work["Qc"]
+    np.matmul(cc.subtree, Q[:6], out=Qc[:6])
+    np.matmul(cc.subtree[:r], Q[6:], out=Qc[6:, :r])
+    moment, moment_d, J = Qc[0:3], Qc[3:6], Qc[6:12]
+    N = Qc[12:21].reshape(3, 3, n, B)
     mc = work["composite_mass"]
 
     # Fⱼ = Icⱼ Ṡⱼ + Bcⱼ Sⱼ = (m u' + w' × c + w × ċ, c × u' + J w' + N w),
@@ -574,22 +583,23 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     F = work["F"]
     for k in range(3):
         np.multiply(mc, ud[k], out=F[k])
-    _cross_add(wd[:, :r], moment[:, :r], out=F[:3, :r])
-    _cross_add(w[:, :r], moment_d[:, :r], out=F[:3, :r])
-    _cross(moment, ud, out=F[3:])
-    _sym_matvec_add(J[:, :r], wd[:, :r], out=F[3:, :r])
-    _matvec_add(N[:, :, :r], w[:, :r], out=F[3:, :r])
+    _cross_add(wd[:, :r], moment[:, :r], out=F[:3, :r], tmp=flat)
+    _cross_add(w[:, :r], moment_d[:, :r], out=F[:3, :r], tmp=flat)
+    _cross(moment, ud, out=F[3:], tmp=flat)
+    _sym_matvec_add(J[:, :r], wd[:, :r], out=F[3:, :r], tmp=flat)
+    _matvec_add(N[:, :, :r], w[:, :r], out=F[3:, :r], tmp=flat)
     lo = cc.carried
     rl = max(lo, r)
     PG = work["PG"][:, lo:]
     u, w, moment, moment_d = u[:, lo:], w[:, lo:], moment[:, lo:], moment_d[:, lo:]
     for k in range(3):
         np.multiply(mc[lo:], u[k], out=PG[k])
-    _cross_add(w[:, : rl - lo], moment[:, : rl - lo], out=PG[:3, : rl - lo])
-    _cross(moment, u, out=PG[3:6])
-    _sym_matvec_add(J[:, lo:rl], w[:, : rl - lo], out=PG[3:6, : rl - lo])
-    _cross(moment_d, u, out=PG[6:])
-    _matvec_add(N[:, :, lo:rl].transpose(1, 0, 2, 3), w[:, : rl - lo], out=PG[6:, : rl - lo])
+    _cross_add(w[:, : rl - lo], moment[:, : rl - lo], out=PG[:3, : rl - lo], tmp=flat)
+    _cross(moment, u, out=PG[3:6], tmp=flat)
+    _sym_matvec_add(J[:, lo:rl], w[:, : rl - lo], out=PG[3:6, : rl - lo], tmp=flat)
+    _cross(moment_d, u, out=PG[6:], tmp=flat)
+    N_transposed = N[:, :, lo:rl].transpose(1, 0, 2, 3)
+    _matvec_add(N_transposed, w[:, : rl - lo], out=PG[6:, : rl - lo], tmp=flat)
 
 
 def _pairs(
