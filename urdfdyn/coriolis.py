@@ -348,14 +348,11 @@ _SHAPES = {
     "Sd": (9, "n", "B"),
     "Q": (21, "n", "B"),
     "Qc": (21, "n", "B"),
-    "S_rate": (6, "n", "B"),
     "shifted": (3, "n", "B"),
     "tmp": ("n", "B"),
-    "F": (6, "n", "B"),
-    "PG": (9, "n", "B"),
     "a3": (3, "n", "B"),
     "diagonal": ("n", "B"),
-    "R": (3, 3, "n", "B"),
+    "axis": (3, "n", "B"),
     "p": (3, "n", "B"),
     "d": (3, "n", "B"),
     "mass": ("n", "B"),
@@ -382,6 +379,10 @@ def _scratch(n: int, B: int) -> dict[str, Array]:
     for k, shape in shapes.items():
         views[k] = block[at : at + int(np.prod(shape))].reshape(shape)
         at += views[k].size
+    # The body inertias Q are read only by the composites: before them Q holds the products
+    # Sᵢ θ̇ᵢ of the body twists, after them Fⱼ and (Pⱼ, Gⱼ) (a smaller working set).
+    views["S_rate"] = views["Q"][0:6]
+    views["F"], views["PG"] = views["Q"][0:6], views["Q"][6:15]
     return views
 
 
@@ -477,12 +478,13 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     np.matmul(cc.inertia_moment, Rj.reshape(n, 3, 3 * B), out=TD.reshape(n, 4, 3 * B))
     # Then component-major copies (numpy's elementwise operations on strided or broadcast
     # rows cost about twice as much as on contiguous ones).
-    R, p, d = work["R"], work["p"], work["d"]  # R[k, a] = (Rᵢ e_k)_a
-    np.copyto(R, Rj.transpose(1, 2, 0, 3))
+    # The columns R e₀, R e₁ are read only by einsum below: strided views.
+    R = Rj.transpose(1, 2, 0, 3)  # R[k, a] = (Rᵢ e_k)_a
     T = TD[:, :3].transpose(1, 2, 0, 3)  # read once, by einsum: a strided view
+    p, d, axis = work["p"], work["d"], work["axis"]
+    np.copyto(axis, R[2])
     np.copyto(p, pj.transpose(1, 0, 2))
     np.copyto(d, TD[:, 3].transpose(1, 0, 2))
-    axis = R[2]
     m = work["mass"]  # (n, B) rows of constants, like the two below
 
     # Joint twists Sᵢ = (u, w): revolute (p × a, a), prismatic (a, 0).
