@@ -112,9 +112,9 @@ class CoriolisConstants:
     ``mimic`` (joint, its coordinate's joint, multiplier) of every coupled mimic joint;
     ``leaf_mimic``: every mimic joint a leaf beside its coordinate's joint (a leaf too), the
     coordinates' joints first with multiplier 1, so the pairs are taken on the merged joints
-    ``merged_joints`` with the runs ``merged_lower_runs``, ``merged_unrelated_runs``
-    of an nq × nq matrix; θ = K q + ``offset`` (n,) (None if zero) with K the
-    ``coordinate_matrix`` (n, nq)."""
+    ``merged_joints`` (``merged_span``: the span of them and their mimic joints) with the
+    runs ``merged_lower_runs``, ``merged_unrelated_runs`` of an nq × nq matrix;
+    θ = K q + ``offset`` (n,) (None if zero) with K the ``coordinate_matrix`` (n, nq)."""
 
     R_home: Array
     p_home: Array
@@ -141,6 +141,7 @@ class CoriolisConstants:
     carried: int
     leaf_mimic: bool
     merged_joints: tuple[int, ...]
+    merged_span: tuple[int, int]
     merged_lower_runs: tuple[tuple[int, int, int], ...]
     merged_unrelated_runs: tuple[tuple[int, int, int], ...]
     coordinate_matrix: Array
@@ -236,6 +237,7 @@ def constants(model: Model) -> CoriolisConstants:
         int(np.argmax(parent >= 0)) if np.any(parent >= 0) else n,
         leaf_mimic,
         tuple(sorted({a for _, a, _ in mimic})),
+        _span(np.isin(np.arange(n), [x for j, a, _ in mimic for x in (j, a)])),
         _runs((carries_q & ~np.eye(model.nq, dtype=bool)).T),
         _runs(~(carries_q | carries_q.T)),
         model.coordinate_matrix,
@@ -354,7 +356,6 @@ _SHAPES = {
     "diagonal": ("n", "B"),
     "axis": (3, "n", "B"),
     "p": (3, "n", "B"),
-    "d": (3, "n", "B"),
     "mass": ("n", "B"),
     "inverse_mass": ("n", "B"),
     "composite_mass": ("n", "B"),
@@ -440,11 +441,13 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     tmp = work["tmp"]  # (n, B) for products, also as a flat buffer
     flat = tmp.reshape(-1)
     # cos θ, sin θ from t = tan(θ/2) (numpy vectorizes tan, not cos and sin): with
-    # w = 2 / (1 + t²), sin θ = t w and cos θ = 1 − t² w.
-    t = np.multiply(theta, 0.5, out=work["s"])
+    # w = 2 / (1 + t²), sin θ = t w and cos θ = 1 − t² w; on the joints before cc.turning
+    # (the others slide).
+    r = cc.turning
+    t = np.multiply(theta[:r], 0.5, out=work["s"][:r])
     np.tan(t, out=t)
-    c = np.multiply(t, t, out=work["c"])
-    w = np.add(c, 1.0, out=work["a3"][0])
+    c = np.multiply(t, t, out=work["c"][:r])
+    w = np.add(c, 1.0, out=tmp[:r])
     np.divide(2.0, w, out=w)
     s = np.multiply(t, w, out=t)
     c *= w
@@ -481,17 +484,20 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     # The columns R e₀, R e₁ are read only by einsum below: strided views.
     R = Rj.transpose(1, 2, 0, 3)  # R[k, a] = (Rᵢ e_k)_a
     T = TD[:, :3].transpose(1, 2, 0, 3)  # read once, by einsum: a strided view
-    p, d, axis = work["p"], work["d"], work["axis"]
+    p, axis = work["p"], work["axis"]
     np.copyto(axis, R[2])
     np.copyto(p, pj.transpose(1, 0, 2))
-    np.copyto(d, TD[:, 3].transpose(1, 0, 2))
+    d = TD[:, 3].transpose(1, 0, 2)  # read once: a strided view
     m = work["mass"]  # (n, B) rows of constants, like the two below
 
-    # Joint twists Sᵢ = (u, w): revolute (p × a, a), prismatic (a, 0).
+    # Joint twists Sᵢ = (u, w): revolute (p × a, a), prismatic (a, 0) (all of them from
+    # cc.turning on).
     S = work["S"]
     u, w = S[:3], S[3:]
-    _cross(p, axis, out=u, tmp=flat)
-    w[...] = axis
+    _cross(p[:, :r], axis[:, :r], out=u[:, :r], tmp=flat)
+    w[:, :r] = axis[:, :r]
+    u[:, r:] = axis[:, r:]
+    w[:, r:] = 0.0
     if cc.prismatic.size:
         u[:, cc.prismatic] = axis[:, cc.prismatic]
         w[:, cc.prismatic] = 0.0
@@ -510,7 +516,6 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     # (those that carry another joint). (w = 0 for the prismatic joints from cc.turning on:
     # their terms in w are left out.)
     Sd = work["Sd"]
-    r = cc.turning
     lo, hi = cc.rates
     rw = max(lo, min(hi, r))
     _cross(omega[:, lo:hi], u[:, lo:hi], out=Sd[:3, lo:hi], tmp=flat)
@@ -532,7 +537,7 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     for row, (a, b) in enumerate(SYM):
         # (R J'_com Rᵀ)_ab = Σ_k (R J'_com)_ak R_bk
         np.einsum("knb,knb->nb", T[:, a], R[:, b], out=J[row])
-        J[row] -= com[a] * moment[b]
+        J[row] -= np.multiply(com[a], moment[b], out=tmp)
         if a == b:
             J[row] += cc2
 
@@ -540,7 +545,8 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     # momentum), which is ω̂J' + (c·v)I − v cᵀ with J' = J − ½ tr(J) I (module docstring).
     moment_d = Q[3:6]
     _cross(omega, moment, out=moment_d, tmp=flat)
-    moment_d += m * v
+    for k in range(3):
+        moment_d[k] += np.multiply(m, v[k], out=tmp)
     N = Q[12:21].reshape(3, 3, n, B)
     # The diagonal of J' (its other entries are J's).
     shifted = work["shifted"]
@@ -641,18 +647,18 @@ def _leaf_mimic_pairs(cc: CoriolisConstants, work: dict[str, Array], b: int, out
     C_aa + m² C_jj (a and j are unrelated)."""
     nq = len(cc.primary)
     S, F, PG = work["S"], work["F"], work["PG"]
-    # C_aa + Σ m² C_jj over the joints j merged into a, before the merge.
-    diagonal = work["diagonal"][: len(cc.merged_joints), :b]
-    for row, a in enumerate(cc.merged_joints):
-        np.einsum("kb,kb->b", S[:, a, :b], F[:, a, :b], out=diagonal[row])
+    # C_aa + Σ m² C_jj over the joints j merged into a, before the merge (C_xx = Sₓ·Fₓ on
+    # the span of those joints, cc.merged_span).
+    first, stop = cc.merged_span
+    diagonal = work["diagonal"][: stop - first, :b]
+    np.einsum("knb,knb->nb", S[:, first:stop, :b], F[:, first:stop, :b], out=diagonal)
     for j, a, multiplier in cc.mimic:
-        row = cc.merged_joints.index(a)
-        diagonal[row] += multiplier**2 * np.einsum("kb,kb->b", S[:, j, :b], F[:, j, :b])
+        diagonal[a - first] += multiplier**2 * diagonal[j - first]
     # Fₐ + m Fⱼ and (Pₐ + m Pⱼ, Gₐ + m Gⱼ).
     for j, a, multiplier in cc.mimic:
         F[:, a] += multiplier * F[:, j]
         PG[:, a] += multiplier * PG[:, j]
     C = _pairs(cc, work, b, cc.merged_lower_runs, cc.merged_unrelated_runs, out, nq)
-    for row, a in enumerate(cc.merged_joints):
-        C[:, a, a] = diagonal[row]
+    for a in cc.merged_joints:
+        C[:, a, a] = diagonal[a - first]
     return C
