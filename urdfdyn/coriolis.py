@@ -93,10 +93,10 @@ chunks (measured: Talos reduced, n = 32, is fastest near 220 samples: 10 MiB).""
 class CoriolisConstants:
     """Per-joint constants in the aligned joint frames C'ᵢ (Cᵢ turned so that the axis is z):
     ``R_home`` (n, 3, 3), ``p_home`` (n, 3) the pose of C'ᵢ in C'_λ(i) at θ = 0 (``home``
-    (n, 4, 3): R_homeᵀ over p_home); ``inertia_moment`` (n, 4, 3): inertia_com over moment;
-    ``mass``
-    (n,), ``moment`` (n, 3) first moment m r, ``inertia_com`` (n, 3, 3) rotational inertia
-    about the centre of mass in the axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless
+    (n, 4, 3): R_homeᵀ over p_home); ``inertia_moment`` (n, 4, 3):
+    inertia_com − ½ tr(inertia_com) I over moment; ``mass`` (n,), ``moment`` (n, 3) first
+    moment m r, ``inertia_com`` (n, 3, 3) rotational inertia about the centre of mass in the
+    axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless
     body); ``revolute`` (n,), ``prismatic`` the indices of the prismatic joints, ``turning``
     one past the last revolute joint (the joints from it on have w = 0), ``subtree`` (n, n):
     1 where the row's joint carries the column's (itself included), ``carried_by`` its
@@ -194,6 +194,8 @@ def constants(model: Model) -> CoriolisConstants:
         inverse_mass[i] = 1.0 / mass[i] if mass[i] > 0 else 0.0
         c = moment[i]
         inertia[i] = M[3:, 3:] - inverse_mass[i] * (c @ c * np.eye(3) - np.outer(c, c))
+    # J_com − ½ tr(J_com) I (the body's J' = J − ½ tr(J) I is R (this) Rᵀ − c cᵀ/m).
+    inertia_shifted = inertia - 0.5 * np.trace(inertia, axis1=1, axis2=2)[:, None, None] * np.eye(3)
     carries = ancestry(model)
     composite_mass = carries.astype(float) @ mass  # Σ over the subtree of each joint
     strict_below = (carries & ~np.eye(n, dtype=bool)).T
@@ -215,7 +217,7 @@ def constants(model: Model) -> CoriolisConstants:
         R_home,
         p_home,
         np.concatenate([np.swapaxes(R_home, 1, 2), p_home[:, None, :]], axis=1),
-        np.concatenate([inertia, moment[:, None, :]], axis=1),
+        np.concatenate([inertia_shifted, moment[:, None, :]], axis=1),
         mass,
         moment,
         inertia,
@@ -350,7 +352,6 @@ _SHAPES = {
     "Sd": (9, "n", "B"),
     "Q": (21, "n", "B"),
     "Qc": (21, "n", "B"),
-    "shifted": (3, "n", "B"),
     "tmp": ("n", "B"),
     "a3": (3, "n", "B"),
     "diagonal": ("n", "B"),
@@ -530,56 +531,47 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     moment = Q[0:3]
     np.multiply(m, p, out=moment)
     moment += d
-    # J = R J'_com Rᵀ + (|c|² I − c cᵀ)/m.
-    J = Q[6:12]
+    # J' = J − ½ tr(J) I of J = R J_com Rᵀ + (|c|² I − c cᵀ)/m (the rotational inertia about
+    # the root origin) is R J'_com Rᵀ − c cᵀ/m, J'_com = J_com − ½ tr(J_com) I (a rotation
+    # keeps the trace); J = J' − tr(J') I.
+    J_shifted = Q[6:12]
     com = np.multiply(moment, work["inverse_mass"], out=work["a3"])
-    cc2 = np.einsum("knb,knb->nb", com, moment)
     for row, (a, b) in enumerate(SYM):
         # (R J'_com Rᵀ)_ab = Σ_k (R J'_com)_ak R_bk
-        np.einsum("knb,knb->nb", T[:, a], R[:, b], out=J[row])
-        J[row] -= np.multiply(com[a], moment[b], out=tmp)
-        if a == b:
-            J[row] += cc2
+        np.einsum("knb,knb->nb", T[:, a], R[:, b], out=J_shifted[row])
+        J_shifted[row] -= np.multiply(com[a], moment[b], out=tmp)
 
     # Their motion: ċ = m v + ω × c (the linear momentum), and N = ½J̇ − ½τ̂ (τ the angular
-    # momentum), which is ω̂J' + (c·v)I − v cᵀ with J' = J − ½ tr(J) I (module docstring).
+    # momentum), which is ω̂J' + (c·v)I − v cᵀ (module docstring).
     moment_d = Q[3:6]
     _cross(omega, moment, out=moment_d, tmp=flat)
     for k in range(3):
         moment_d[k] += np.multiply(m, v[k], out=tmp)
     N = Q[12:21].reshape(3, 3, n, B)
-    # The diagonal of J' (its other entries are J's).
-    shifted = work["shifted"]
-    half_trace = np.add(J[0], J[1], out=tmp)
-    half_trace += J[2]
-    half_trace *= 0.5
-    for a in range(3):
-        np.subtract(J[a], half_trace, out=shifted[a])
-
-    def J_shifted(a: int, b: int) -> Array:
-        return shifted[a] if a == b else J[ENTRY[a][b]]
-
     cv = np.multiply(moment, v, out=work["a3"])  # cv[k] = c_k v_k
     for a in range(3):
         a1, a2 = (a + 1) % 3, (a + 2) % 3
         for b in range(3):
             # (ω̂J')_ab = ω_{a+1} J'_{a+2,b} − ω_{a+2} J'_{a+1,b}; on the diagonal
             # (c·v − v_a c_a) = c_{a+1} v_{a+1} + c_{a+2} v_{a+2}, off it − v_a c_b.
-            np.multiply(omega[a1], J_shifted(a2, b), out=N[a, b])
-            N[a, b] -= np.multiply(omega[a2], J_shifted(a1, b), out=tmp)
+            np.multiply(omega[a1], J_shifted[ENTRY[a2][b]], out=N[a, b])
+            N[a, b] -= np.multiply(omega[a2], J_shifted[ENTRY[a1][b]], out=tmp)
             if a == b:
                 N[a, a] += cv[a1]
                 N[a, a] += cv[a2]
             else:
                 N[a, b] -= np.multiply(v[a], moment[b], out=tmp)
 
-    # Composites: (c, ċ, J, N) summed over each subtree, one product with the constant
-    # subtree matrix per component; J and N only on the joints before cc.turning (read in
-    # the terms in w only).
+    # Composites: (c, ċ, J', N) summed over each subtree, one product with the constant
+    # subtree matrix per component; J' and N only on the joints before cc.turning (read in
+    # the terms in w only); then J = J' − tr(J') I on its diagonal rows.
     Qc = work["Qc"]
     np.matmul(cc.subtree, Q[:6], out=Qc[:6])
     np.matmul(cc.subtree[:r], Q[6:], out=Qc[6:, :r])
     moment, moment_d, J = Qc[0:3], Qc[3:6], Qc[6:12]
+    trace = np.add(J[0, :r], J[1, :r], out=tmp[:r])
+    trace += J[2, :r]
+    J[:3, :r] -= trace
     N = Qc[12:21].reshape(3, 3, n, B)
     mc = work["composite_mass"]
 
