@@ -579,14 +579,17 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     # Pⱼ = Icⱼ Sⱼ = (m u + w × c, c × u + J w), Gⱼ = Bcⱼᵀ Sⱼ = (0, ċ × u + Nᵀ w); their terms
     # in w on the joints before cc.turning only (w = 0 beyond), Pⱼ and Gⱼ on the joints
     # from cc.carried on (the others have no ancestor: unused).
+    # (Fⱼ's terms in Ṡⱼ on cc.rates, in w' on cc.rates before cc.turning: lo, hi, rw above.)
     ud, wd = Sd[:3], Sd[3:6]
     F = work["F"]
+    F[:, :lo] = 0.0
+    F[:, hi:] = 0.0
     for k in range(3):
-        np.multiply(mc, ud[k], out=F[k])
-    _cross_add(wd[:, :r], moment[:, :r], out=F[:3, :r], tmp=flat)
+        np.multiply(mc[lo:hi], ud[k, lo:hi], out=F[k, lo:hi])
+    _cross_add(wd[:, lo:rw], moment[:, lo:rw], out=F[:3, lo:rw], tmp=flat)
     _cross_add(w[:, :r], moment_d[:, :r], out=F[:3, :r], tmp=flat)
-    _cross(moment, ud, out=F[3:], tmp=flat)
-    _sym_matvec_add(J[:, :r], wd[:, :r], out=F[3:, :r], tmp=flat)
+    _cross(moment[:, lo:hi], ud[:, lo:hi], out=F[3:, lo:hi], tmp=flat)
+    _sym_matvec_add(J[:, lo:rw], wd[:, lo:rw], out=F[3:, lo:rw], tmp=flat)
     _matvec_add(N[:, :, :r], w[:, :r], out=F[3:, :r], tmp=flat)
     lo = cc.carried
     rl = max(lo, r)
