@@ -427,8 +427,7 @@ def _matvec_add(N: Array, w: Array, out: Array, tmp: Array) -> Array:
     """out += N w for N (3, 3, n, B) and w (3, n, B)."""
     t = _temporary(tmp, out[0])
     for a in range(3):
-        for b in range(3):
-            out[a] += np.multiply(N[a, b], w[b], out=t)
+        out[a] += np.einsum("knb,knb->nb", N[a], w, out=t)
     return out
 
 
