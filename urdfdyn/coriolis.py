@@ -355,7 +355,6 @@ _SHAPES = {
     "tmp": ("n", "B"),
     "a3": (3, "n", "B"),
     "diagonal": ("n", "B"),
-    "axis": (3, "n", "B"),
     "p": (3, "n", "B"),
     "mass": ("n", "B"),
     "inverse_mass": ("n", "B"),
@@ -484,22 +483,21 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     # The columns R e₀, R e₁ are read only by einsum below: strided views.
     R = Rj.transpose(1, 2, 0, 3)  # R[k, a] = (Rᵢ e_k)_a
     T = TD[:, :3].transpose(1, 2, 0, 3)  # read once, by einsum: a strided view
-    p, axis = work["p"], work["axis"]
-    np.copyto(axis, R[2])
+    p = work["p"]
     np.copyto(p, pj.transpose(1, 0, 2))
     d = TD[:, 3].transpose(1, 0, 2)  # read once: a strided view
     m = work["mass"]  # (n, B) rows of constants, like the two below
 
-    # Joint twists Sᵢ = (u, w): revolute (p × a, a), prismatic (a, 0) (all of them from
-    # cc.turning on).
+    # Joint twists Sᵢ = (u, w) with the axis a = R e_z: revolute (p × a, a), prismatic (a, 0)
+    # (all of them from cc.turning on); the axes copied straight into their places.
     S = work["S"]
     u, w = S[:3], S[3:]
-    _cross(p[:, :r], axis[:, :r], out=u[:, :r], tmp=flat)
-    w[:, :r] = axis[:, :r]
-    u[:, r:] = axis[:, r:]
+    np.copyto(w[:, :r], R[2][:, :r])
+    np.copyto(u[:, r:], R[2][:, r:])
     w[:, r:] = 0.0
+    _cross(p[:, :r], w[:, :r], out=u[:, :r], tmp=flat)
     if cc.prismatic.size:
-        u[:, cc.prismatic] = axis[:, cc.prismatic]
+        u[:, cc.prismatic] = R[2][:, cc.prismatic]
         w[:, cc.prismatic] = 0.0
 
     # Body twists Vᵢ = Σ Sₗ θ̇ₗ over the joints l carrying i: one product with the constant
