@@ -31,8 +31,10 @@ with (u, w) = Sⱼ, (u', w') = Ṡⱼ, τ the angular part of hcⱼ and (m, c, J
 J̇ and τ enter only through N = ½ J̇ − ½ τ̂ (½ J̇ w + ½ w × τ = N w and ½ J̇ w − ½ w × τ = Nᵀ w,
 J̇ symmetric, τ̂ skew), and with E = ½ tr(J) I − J (so that J = tr(E) I − E, E = Σ m r rᵀ for
 point masses), N = −ω̂ E + (c·v) I − v cᵀ = ω̂ J' + (c·v) I − v cᵀ, J' = J − ½ tr(J) I (for a
-point mass m at r moving at ṙ = v + ω × r: ½ J̇ − ½ τ̂ = m ((r·ṙ) I − ṙ rᵀ)). N is linear in
-the body like J, so each body stores (c, J, ċ, N) and the composites are their sums:
+point mass m at r moving at ṙ = v + ω × r: ½ J̇ − ½ τ̂ = m ((r·ṙ) I − ṙ rᵀ)). N and J' are
+linear in the body like J, so each body stores (c, ċ, J', N), J' = R J'_com Rᵀ − c cᵀ/m
+(J'_com = J_com − ½ tr(J_com) I in the body's axes: a rotation keeps the trace), the composites
+are their sums, J = J' − tr(J') I, and
 
     Fⱼ = (m u' + w' × c + w × ċ, c × u' + J w' + N w),    Gⱼ = (0, ċ × u + Nᵀ w).
 
@@ -48,12 +50,16 @@ Arrangement for throughput (as in :mod:`urdfdyn.fast`):
    root rotation in the pose recursion (cos θ, sin θ from tan(θ/2): numpy vectorizes tan,
    not cos and sin), the only step that runs joint by joint besides the sums over parents;
    the constant parts R_H, p_H and R J'_com, R c' are one matrix product per joint;
+   the sums over the ancestors (body twists) and over the subtrees (composites) are one
+   product per component with a constant 0/1 matrix (in-place sums between joints of one
+   array would make numpy copy its operand: their extents interleave);
 2. everything else on (component, joint, sample) arrays, one contiguous row per component
    (numpy's operations on strided or broadcast rows cost about twice as much), so that each
    formula above is a few vector operations over all joints and samples; the terms in w
    only over the joints up to the last revolute one (w = 0 for a prismatic joint), Ṡᵢ not
    for root joints (Ṡᵢ = [Sᵢ θ̇ᵢ, Sᵢ] = 0), Pⱼ and Gⱼ not for them either (no ancestor: not
-   read);
+   read); products go to one kept buffer rather than a fresh array each, and the results
+   Fⱼ, Pⱼ, Gⱼ to the memory of the body inertias (dead once the composites are summed);
 3. the pair products as B small (k × 6)(6 × k) and (k × 9)(9 × k) matrix products, which
    leave the result samples-first;
 4. chunks of equal width, a multiple of ``WIDTH`` samples, near ``CHUNK_ROWS // n`` (or fewer,
@@ -522,7 +528,7 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     Sd[6:, slice(*cc.carriers)] = w[:, slice(*cc.carriers)]
 
     # Body inertias in the root frame, stored with their motion in Q (21, n, B) as
-    # c (0:3), ċ (3:6), J (6:12), N (12:21, N[a, b] at 12 + 3a + b).
+    # c (0:3), ċ (3:6), J' (6:12), N (12:21, N[a, b] at 12 + 3a + b).
     Q = work["Q"]
     # c = m p + R c' (first moment about the root origin)
     moment = Q[0:3]
