@@ -13,9 +13,12 @@ by the CRBA in the aligned joint frames C'ᵢ, where every joint axis is z:
    The turn is linear in the extended rows Y = (p, cos θ · p[0:4], sin θ · p[0:4],
    cos 2θ · p[4:7], sin 2θ · p[4:7], 1), so the whole step is 14 elementwise products and
    one constant (10, 25) matrix product over the batch (the 1 adds the parent's own body).
+   The products are taken with sin² θ and cos θ sin θ instead (cos 2θ = 1 − 2 sin² θ,
+   sin 2θ = 2 cos θ sin θ folded into the constant matrices), and cos θ, sin θ only for the
+   joints below another joint: a root's own turn does not change M.
    From the leaves: Ic_λ(i) += T_i(Icᵢ). A prismatic joint slides its inertia elementwise.
    A leaf's Icᵢ is its constant body inertia, so its extended rows are a constant (25, 5)
-   matrix times z = (cos θ, sin θ, cos 2θ, sin 2θ, 1) (a slide by d: (d, d², 0, 0, 1)), and
+   matrix times z = (cos θ, sin θ, sin² θ, cos θ sin θ, 1) (a slide by d: (d, d², 0, 0, 1)), and
    its share of Ic_λ(i) and its column Fᵢ are one (10, 5) and one (6, 5) product.
 2. **Joint-space columns by subtree.** Fⱼ = Icⱼ ξⱼ (a column of Icⱼ, linear in p because
    ξⱼ = e_z, so written straight into the parent frame from the extended rows of Icⱼ; M_jj
@@ -100,6 +103,18 @@ for _row in (M_, HZ, IZZ):
 _TURN_INERTIA_24 = np.zeros((24, 24))
 _TURN_INERTIA_24[:10] = _TURN_INERTIA
 
+# The rows computed per joint are z = (c, s, s², c s, 1): cos 2θ = 1 − 2 s², sin 2θ = 2 c s
+# are folded into the constant matrices. _DOUBLE_ANGLE_Z maps these z to (c, s, cos 2θ,
+# sin 2θ, 1), _DOUBLE_ANGLE_Y the extended rows (p, c p[0:4], s p[0:4], s² p[4:7],
+# c s p[4:7], 1) to (p, c p[0:4], s p[0:4], cos 2θ p[4:7], sin 2θ p[4:7], 1).
+_DOUBLE_ANGLE_Z = np.eye(5)
+_DOUBLE_ANGLE_Z[2, [2, 4]] = -2.0, 1.0
+_DOUBLE_ANGLE_Z[3, 3] = 2.0
+_DOUBLE_ANGLE_Y = np.eye(25)
+for _k in range(3):
+    _DOUBLE_ANGLE_Y[18 + _k, [18 + _k, 4 + _k]] = -2.0, 1.0
+    _DOUBLE_ANGLE_Y[21 + _k, 21 + _k] = 2.0
+
 # Wrenches likewise with Y = (F, c F[0:4], s F[0:4]) (14 rows): Rz·F = _TURN_WRENCH @ Y; a
 # slide Tz(d) (τ ← τ + d e_z × f) with Y = (F, d F[0:4], 0): _SLIDE_WRENCH @ Y.
 _TURN_WRENCH = np.zeros((6, 14))
@@ -140,7 +155,9 @@ class CrbaModel:
     before it slides; it leaves Fᵢ = (m e_z, ·) as it is).
     ``W_leaf_inertia`` (n, 10, 5), ``W_leaf_own`` (n, 6, 5): the same two for a leaf, whose
     Icᵢ is its constant body inertia, so that its extended rows are linear in the 5 rows
-    z = (cos θ, sin θ, cos 2θ, sin 2θ, 1) (a slide: z = (d, d², 0, 0, 1)).
+    z = (cos θ, sin θ, sin² θ, cos θ sin θ, 1) (a slide: z = (d, d², 0, 0, 1)). The turn
+    products of p[4:7] in Y are with sin² θ and cos θ sin θ (rows 18..20, 21..23): the
+    double angle is folded into W_inertia, W_own, W_leaf_*.
     ``revolute``, ``parent``, ``end`` (the subtree of i is i..end[i]−1), ``depth``, ``leaf``
     (no children) (n,); ``carried`` (n,): the column runs (start, stop) below each joint,
     i+1..end[i]−1 without the merged leaves;
@@ -150,7 +167,8 @@ class CrbaModel:
     coordinates' joints come first (the Panda's fingers); ``leaf_diagonal`` (n,): M_aa of a
     leaf, ξᵀ I ξ plus multiplier² × that of each joint merged into it; ``mimic``: (joint,
     coordinate's joint, multiplier) of every other coupled mimic joint, merged at the end;
-    ``theta_is_q``: θ = q (no coupling, no offsets), else θ = ``coordinate`` q + ``offset``
+    ``turned``: (lo, hi), the joints lo..hi−1 cover every turn below another joint (those
+    whose cos θ, sin θ are computed); ``theta_is_q``: θ = q (no coupling, no offsets), else θ = ``coordinate`` q + ``offset``
     ((n, nq), (n, 1) or None); ``sliding_leaves``: the prismatic leaves; ``between_lower``,
     ``between_merged``: (rows, columns) between branches, in the lower triangle, in the rows
     and columns that mimic joints merge into."""
@@ -176,6 +194,7 @@ class CrbaModel:
     coordinate: Array
     offset: Array | None
     sliding_leaves: NDArray[np.int64]
+    turned: tuple[int, int]
     between_lower: tuple[NDArray[np.int64], NDArray[np.int64]]
     between_merged: tuple[NDArray[np.int64], NDArray[np.int64]]
 
@@ -314,13 +333,18 @@ def crba_model(model: Model) -> CrbaModel:
     # A slide's Fᵢ reads p before it slides: the constant column only.
     E_own = np.where(revolute[:, None, None], E, 0.0)
     E_own[~revolute, :10, 4] = inertia[~revolute]
+    # The turns read the rows (c, s, s², c s) (a slide: E has no columns 2, 3).
+    z_basis = np.where(revolute[:, None, None], _DOUBLE_ANGLE_Z, np.eye(5))
+    # The joints whose cos θ, sin θ rows are needed: turns below another joint (a root's own
+    # turn does not change M).
+    turned = np.flatnonzero(revolute & (parent >= 0))
     result = CrbaModel(
         inertia=inertia,
-        W_inertia=P25 @ motion,
+        W_inertia=P25 @ motion @ _DOUBLE_ANGLE_Y,
         W_wrench=W_wrench,
-        W_own=W_own,
-        W_leaf_inertia=P25 @ motion @ E,
-        W_leaf_own=W_own @ E_own,
+        W_own=W_own @ _DOUBLE_ANGLE_Y,
+        W_leaf_inertia=P25 @ motion @ E @ z_basis,
+        W_leaf_own=W_own @ E_own @ z_basis,
         revolute=revolute,
         parent=parent,
         end=end,
@@ -337,6 +361,7 @@ def crba_model(model: Model) -> CrbaModel:
         coordinate=model.coordinate_matrix.copy(),
         offset=model.joint_offset[:, None].copy() if np.any(model.joint_offset) else None,
         sliding_leaves=np.flatnonzero(leaf & ~revolute),
+        turned=(int(turned.min()), int(turned.max()) + 1) if len(turned) else (0, 0),
         theta_is_q=bool(
             np.array_equal(model.joint_coordinate, np.arange(n))
             and np.all(model.joint_multiplier == 1.0)
@@ -480,38 +505,40 @@ def joint_mass_matrix(
     upper triangle alone."""
     n, B = theta.shape
     if scratch is None or B not in scratch:
-        work = (_rows((n, 5), B), _rows((n, 25), B), _rows((2, 14), n * B))
+        work = (_rows((5,), n * B), _rows((n, 25), B), _rows((2, 14), n * B))
+        # The constant rows: z[4] = 1 and Ic[:, 24] = 1 (the parent's own body).
+        work[0][4] = 1.0
+        work[1][:, 24] = 1.0
         if scratch is not None:
             scratch[B] = work
-    trig, Ic, F_rows = work if scratch is None else scratch[B]
+    trig_rows, Ic, F_rows = work if scratch is None else scratch[B]
+    # trig[:, i] (5, B): z = (cos θ, sin θ, sin² θ, cos θ sin θ, 1) of joint i (the double
+    # angle's products are folded into the constant matrices), for the turns below another
+    # joint (rows lo..hi−1, contiguous per component); a sliding leaf's z = (d, d², 0, 0, 1).
+    trig = trig_rows.reshape(5, n, B)
+    lo, hi = K.turned
     # cos θ, sin θ from t = tan(θ/2) (numpy's float64 tan is vectorized, its cos and sin
-    # are not: a tenth of the time): w = 2 / (1 + t²), sin θ = t w, cos θ = 1 − t² w, in
-    # place in trig[i] (5, B): z = (cos θ, sin θ, cos 2θ, sin 2θ, 1) of joint i.
-    c, s, c2, s2 = trig[:, 0], trig[:, 1], trig[:, 2], trig[:, 3]
-    np.multiply(theta, 0.5, out=s)
+    # are not): w = 2 / (1 + t²), sin θ = t w, cos θ = 1 − t² w.
+    c, s, s_s, c_s = trig[0, lo:hi], trig[1, lo:hi], trig[2, lo:hi], trig[3, lo:hi]
+    np.multiply(theta[lo:hi], 0.5, out=s)
     np.tan(s, out=s)
     np.multiply(s, s, out=c)
-    np.add(c, 1.0, out=c2)
-    np.divide(2.0, c2, out=c2)
-    np.multiply(s, c2, out=s)
-    np.multiply(c, c2, out=c)
+    np.add(c, 1.0, out=s_s)
+    np.divide(2.0, s_s, out=s_s)
+    np.multiply(s, s_s, out=s)
+    np.multiply(c, s_s, out=c)
     np.subtract(1.0, c, out=c)
-    # cos 2θ = (c − s)(c + s), sin 2θ = 2 c s for the rotational inertias.
-    np.subtract(c, s, out=c2)
-    np.add(c, s, out=s2)
-    np.multiply(c2, s2, out=c2)
-    np.multiply(c, s, out=s2)
-    np.multiply(s2, 2.0, out=s2)
-    trig[:, 4] = 1.0
+    # sin² θ and cos θ sin θ for the rotational inertias.
+    np.multiply(s, s, out=s_s)
+    np.multiply(c, s, out=c_s)
     # A sliding leaf's z = (d, d², 0, 0, 1).
     if len(K.sliding_leaves):
         d = theta[K.sliding_leaves]
-        trig[K.sliding_leaves, 0] = d
-        trig[K.sliding_leaves, 1] = d * d
-        trig[K.sliding_leaves, 2:4] = 0.0
+        trig[0, K.sliding_leaves] = d
+        trig[1, K.sliding_leaves] = d * d
+        trig[2:4, K.sliding_leaves] = 0.0
     # Ic[i] (25, B): extended rows of the composite inertia: parameters (0..9), turn products
     # (10..23), 1 (24). Parents are written by a child; leaves are their constant body.
-    Ic[:, 24] = 1.0
     # F[d % 2][:, j] (14, B): Fⱼ = Icⱼ ξⱼ (rows 0..5) in the frame of the joint being processed
     # (at depth d), and the turn products (6..13); the parent's frame is the other buffer.
     F = F_rows.reshape(2, 14, n, B)
@@ -527,13 +554,13 @@ def joint_mass_matrix(
             # A leaf's Fᵢ in the parent frame and its Ic_λ share, linear in z; the mimic
             # leaves merged into it (computed before it, their index is higher).
             Fp = F[1 - K.depth[i] % 2]
-            np.matmul(K.W_leaf_own[i], trig[i], out=Fp[:6, i])
+            np.matmul(K.W_leaf_own[i], trig[:, i], out=Fp[:6, i])
             for j, multiplier in K.merged[i]:
                 Fp[:6, i] += multiplier * Fp[:6, j]
             if K.first[i]:
-                np.matmul(K.W_leaf_inertia[i], trig[i], out=Ic[p, :10])
+                np.matmul(K.W_leaf_inertia[i], trig[:, i], out=Ic[p, :10])
             else:
-                Ic[p, :10] += K.W_leaf_inertia[i] @ trig[i]
+                Ic[p, :10] += K.W_leaf_inertia[i] @ trig[:, i]
             continue
         np.copyto(M[i, i], Ici[IZZ if K.revolute[i] else M_])
         for start, stop in K.carried[i]:
@@ -546,8 +573,8 @@ def joint_mass_matrix(
         Fp = F[1 - K.depth[i] % 2]
         # Fᵢ = Icᵢ ξᵢ straight to the parent frame, from the turn products of Icᵢ.
         if K.revolute[i]:
-            np.multiply(Ici[None, 0:4], trig[i, 0:2, None, :], out=Ici[10:18].reshape(2, 4, B))
-            np.multiply(Ici[None, 4:7], trig[i, 2:4, None, :], out=Ici[18:24].reshape(2, 3, B))
+            np.multiply(Ici[None, 0:4], trig[0:2, i, None, :], out=Ici[10:18].reshape(2, 4, B))
+            np.multiply(Ici[None, 4:7], trig[2:4, i, None, :], out=Ici[18:24].reshape(2, 3, B))
             np.matmul(K.W_own[i], Ici, out=Fp[:6, i])
         else:
             np.matmul(K.W_own[i, :, :10], Ici[:10], out=Fp[:6, i])
@@ -557,7 +584,7 @@ def joint_mass_matrix(
         for start, stop in K.carried[i]:
             Fs = Fd[:, start:stop]
             if K.revolute[i]:
-                cs = trig[i, 0:2, None, None, :]
+                cs = trig[0:2, i, None, None, :]
                 np.multiply(Fs[None, :4], cs, out=Fs[6:14].reshape(2, 4, stop - start, B))
             else:
                 np.multiply(Fs[:4], theta[i], out=Fs[6:10])
