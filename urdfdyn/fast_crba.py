@@ -168,7 +168,8 @@ class CrbaModel:
     leaf, ξᵀ I ξ plus multiplier² × that of each joint merged into it; ``mimic``: (joint,
     coordinate's joint, multiplier) of every other coupled mimic joint, merged at the end;
     ``turned``: (lo, hi), the joints lo..hi−1 cover every turn below another joint (those
-    whose cos θ, sin θ are computed); ``theta_is_q``: θ = q (no coupling, no offsets), else θ = ``coordinate`` q + ``offset``
+    whose cos θ, sin θ are computed); ``theta_is_q``: θ = q (no coupling, no offsets),
+    else θ = ``coordinate`` q + ``offset``
     ((n, nq), (n, 1) or None); ``sliding_leaves``: the prismatic leaves; ``between_lower``,
     ``between_merged``: (rows, columns) between branches, in the lower triangle, in the rows
     and columns that mimic joints merge into."""
