@@ -28,7 +28,10 @@ by the CRBA in the aligned joint frames C'ᵢ, where every joint axis is z:
    the contiguous block i..end(i)−1 of a (14, n, B) array: each joint moves its whole
    subtree with one product call and one batched matrix call (two buffers, by the parity of
    the depth, hold the frames of a joint and of its parent). Entries between branches stay
-   exactly 0.
+   exactly 0. Into the frame of a root λ only M_λj = ξ_λᵀ F_j is read, and its θ_λ does not
+   matter: a joint below a root writes only that row of its Fᵢ and of Ic_λ, and takes
+   M_λj = c (a₀ · F_j) + s (a₁ · F_j) + a₂ · F_j for its columns (one (3, 6) product per
+   column, 3 elementwise passes, instead of the 8 products and the (6, 14) one).
 3. **Components first, chunks.** Everything is (components, samples) rows over chunks of at
    most ``CHUNK`` samples, the working arrays reused from chunk to chunk (and kept for the
    next call in the thread, up to ``WORKING_BYTES``); forward dynamics
@@ -167,6 +170,11 @@ class CrbaModel:
     coordinates' joints come first (the Panda's fingers); ``leaf_diagonal`` (n,): M_aa of a
     leaf, ξᵀ I ξ plus multiplier² × that of each joint merged into it; ``mimic``: (joint,
     coordinate's joint, multiplier) of every other coupled mimic joint, merged at the end;
+    ``wrench_rows``, ``inertia_rows`` (n,): the rows of Fᵢ (and of the carried columns) and of
+    Ic_λ(i) that are written in the parent frame (below a root only ξ_λᵀ: TZ and IZZ, or FZ
+    and M_ for a prismatic root); ``root_carry`` (n,): a turn below a root, whose columns
+    are carried by ``W_root`` (n, 3, 6): rows a₀, a₁, a₂ with ξ_λᵀ F in the parent frame =
+    c (a₀ · F) + s (a₁ · F) + a₂ · F for F in the joint's frame;
     ``turned``: (lo, hi), the joints lo..hi−1 cover every turn below another joint (those
     whose cos θ, sin θ are computed); ``theta_is_q``: θ = q (no coupling, no offsets),
     else θ = ``coordinate`` q + ``offset``
@@ -195,6 +203,10 @@ class CrbaModel:
     coordinate: Array
     offset: Array | None
     sliding_leaves: NDArray[np.int64]
+    wrench_rows: tuple[slice, ...]
+    inertia_rows: tuple[slice, ...]
+    root_carry: NDArray[np.bool_]
+    W_root: Array
     turned: tuple[int, int]
     between_lower: tuple[NDArray[np.int64], NDArray[np.int64]]
     between_merged: tuple[NDArray[np.int64], NDArray[np.int64]]
@@ -339,6 +351,21 @@ def crba_model(model: Model) -> CrbaModel:
     # The joints whose cos θ, sin θ rows are needed: turns below another joint (a root's own
     # turn does not change M).
     turned = np.flatnonzero(revolute & (parent >= 0))
+    # Below a root λ only ξ_λᵀ of the parent-frame quantities is read (M_λλ, M_λj): the rows
+    # TZ of the wrenches and IZZ of the inertia (FZ and M_ for a slide).
+    below_root = np.array([parent[i] >= 0 and parent[parent[i]] < 0 for i in range(n)], bool)
+    wrench_rows = [slice(0, 6)] * n
+    inertia_rows = [slice(0, 10)] * n
+    W_root = np.zeros((n, 3, 6))
+    for i in np.flatnonzero(below_root):
+        r = TZ if revolute[parent[i]] else FZ
+        wrench_rows[i] = slice(r, r + 1)
+        r_inertia = IZZ if revolute[parent[i]] else M_
+        inertia_rows[i] = slice(r_inertia, r_inertia + 1)
+        # ξ_λᵀ F in the parent frame = w · (F, c F[0:4], s F[0:4]), w = W_wrench[i][r]:
+        # c (a₀ · F) + s (a₁ · F) + a₂ · F.
+        w = W_wrench[i, r]
+        W_root[i, 0, :4], W_root[i, 1, :4], W_root[i, 2] = w[6:10], w[10:14], w[0:6]
     result = CrbaModel(
         inertia=inertia,
         W_inertia=P25 @ motion @ _DOUBLE_ANGLE_Y,
@@ -362,6 +389,10 @@ def crba_model(model: Model) -> CrbaModel:
         coordinate=model.coordinate_matrix.copy(),
         offset=model.joint_offset[:, None].copy() if np.any(model.joint_offset) else None,
         sliding_leaves=np.flatnonzero(leaf & ~revolute),
+        wrench_rows=tuple(wrench_rows),
+        inertia_rows=tuple(inertia_rows),
+        root_carry=below_root & revolute,
+        W_root=W_root,
         turned=(int(turned.min()), int(turned.max()) + 1) if len(turned) else (0, 0),
         theta_is_q=bool(
             np.array_equal(model.joint_coordinate, np.arange(n))
@@ -506,13 +537,13 @@ def joint_mass_matrix(
     upper triangle alone."""
     n, B = theta.shape
     if scratch is None or B not in scratch:
-        work = (_rows((5,), n * B), _rows((n, 25), B), _rows((2, 14), n * B))
+        work = (_rows((5,), n * B), _rows((n, 25), B), _rows((2, 14), n * B), _rows((n, 3), B))
         # The constant rows: z[4] = 1 and Ic[:, 24] = 1 (the parent's own body).
         work[0][4] = 1.0
         work[1][:, 24] = 1.0
         if scratch is not None:
             scratch[B] = work
-    trig_rows, Ic, F_rows = work if scratch is None else scratch[B]
+    trig_rows, Ic, F_rows, R = work if scratch is None else scratch[B]
     # trig[:, i] (5, B): z = (cos θ, sin θ, sin² θ, cos θ sin θ, 1) of joint i (the double
     # angle's products are folded into the constant matrices), for the turns below another
     # joint (rows lo..hi−1, contiguous per component); a sliding leaf's z = (d, d², 0, 0, 1).
@@ -554,14 +585,14 @@ def joint_mass_matrix(
                 continue
             # A leaf's Fᵢ in the parent frame and its Ic_λ share, linear in z; the mimic
             # leaves merged into it (computed before it, their index is higher).
-            Fp = F[1 - K.depth[i] % 2]
-            np.matmul(K.W_leaf_own[i], trig[:, i], out=Fp[:6, i])
+            Fp, own, shared = F[1 - K.depth[i] % 2], K.wrench_rows[i], K.inertia_rows[i]
+            np.matmul(K.W_leaf_own[i, own], trig[:, i], out=Fp[own, i])
             for j, multiplier in K.merged[i]:
-                Fp[:6, i] += multiplier * Fp[:6, j]
+                Fp[own, i] += multiplier * Fp[own, j]
             if K.first[i]:
-                np.matmul(K.W_leaf_inertia[i], trig[:, i], out=Ic[p, :10])
+                np.matmul(K.W_leaf_inertia[i, shared], trig[:, i], out=Ic[p, shared])
             else:
-                Ic[p, :10] += K.W_leaf_inertia[i] @ trig[:, i]
+                Ic[p, shared] += K.W_leaf_inertia[i, shared] @ trig[:, i]
             continue
         np.copyto(M[i, i], Ici[IZZ if K.revolute[i] else M_])
         for start, stop in K.carried[i]:
@@ -571,19 +602,29 @@ def joint_mass_matrix(
                 M[i, start:stop] = row
         if p < 0:
             continue
-        Fp = F[1 - K.depth[i] % 2]
+        # Below a root, only the rows ξ_λᵀ of Fᵢ, the F_j and Ic_λ (``own``, ``shared``).
+        Fp, own, shared = F[1 - K.depth[i] % 2], K.wrench_rows[i], K.inertia_rows[i]
         # Fᵢ = Icᵢ ξᵢ straight to the parent frame, from the turn products of Icᵢ.
         if K.revolute[i]:
             np.multiply(Ici[None, 0:4], trig[0:2, i, None, :], out=Ici[10:18].reshape(2, 4, B))
             np.multiply(Ici[None, 4:7], trig[2:4, i, None, :], out=Ici[18:24].reshape(2, 3, B))
-            np.matmul(K.W_own[i], Ici, out=Fp[:6, i])
+            np.matmul(K.W_own[i, own], Ici, out=Fp[own, i])
         else:
-            np.matmul(K.W_own[i, :, :10], Ici[:10], out=Fp[:6, i])
+            np.matmul(K.W_own[i, own, :10], Ici[:10], out=Fp[own, i])
             _translate_inertia(Ici, theta[i])
             Ici[10:24] = 0.0
         # The columns below i to the parent frame: F ← Ad_{H⁻¹}ᵀ Adᵀ_{exp(ξθ)⁻¹} F.
         for start, stop in K.carried[i]:
             Fs = Fd[:, start:stop]
+            if K.root_carry[i]:
+                # Into a root's frame, only M_λj = ξ_λᵀ F_j: c (a₀ · F_j) + s (a₁ · F_j) +
+                # a₂ · F_j, the three dot products by one (3, 6) product per column.
+                Rs = R[: stop - start]
+                np.matmul(K.W_root[i], Fs[:6].transpose(1, 0, 2), out=Rs)
+                np.multiply(Rs[:, 0:2], trig[0:2, i], out=Rs[:, 0:2])
+                np.add(Rs[:, 0], Rs[:, 1], out=Rs[:, 0])
+                np.add(Rs[:, 0], Rs[:, 2], out=Fp[own.start, start:stop])
+                continue
             if K.revolute[i]:
                 cs = trig[0:2, i, None, None, :]
                 np.multiply(Fs[None, :4], cs, out=Fs[6:14].reshape(2, 4, stop - start, B))
@@ -597,9 +638,9 @@ def joint_mass_matrix(
             )
         # Ic_λ (+)= P_i · (joint motion of Icᵢ).
         if K.first[i]:
-            np.matmul(K.W_inertia[i], Ici, out=Ic[p, :10])
+            np.matmul(K.W_inertia[i, shared], Ici, out=Ic[p, shared])
         else:
-            Ic[p, :10] += K.W_inertia[i] @ Ici
+            Ic[p, shared] += K.W_inertia[i, shared] @ Ici
     return M
 
 
