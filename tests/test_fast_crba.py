@@ -150,13 +150,16 @@ def test_mimic_leaves_are_merged_into_their_coordinates_column(erd_dir):
     # The Panda's second finger and the gripper's two mimic fingers (multipliers -0.5 and 2,
     # an offset, a revolute one) are merged before carrying; the mass matrix, forward
     # dynamics and the Cholesky rows agree with Property 2 (every robot: tests above).
-    for model, merged in [
-        (_model(erd_dir, "panda_description/urdf/panda.urdf"), {7: [8]}),
-        (urdfdyn.load(MIMIC_GRIPPER), {3: [4, 5]}),
+    # The slides (and turns by ±θ) are folded into their coordinate's leaf constants.
+    for model, merged, folded in [
+        (_model(erd_dir, "panda_description/urdf/panda.urdf"), {7: [8]}, [8]),
+        (urdfdyn.load(MIMIC_GRIPPER), {3: [4, 5]}, [4]),
     ]:
         K = fast_crba.crba_model(model)
         got = {a: [j for j, _ in joints] for a, joints in enumerate(K.merged) if joints}
         assert got == merged, f"{model.name}: merged mimic leaves {got}"
+        got_folded = list(np.flatnonzero(K.folded))
+        assert got_folded == folded, f"{model.name}: folded mimic leaves {got_folded}"
         assert K.mimic == (), f"{model.name}: mimic joints left to merge at the end"
         _check_against_references(model, *random_states(model, 50, seed=21), "merged")
     # A mimic joint that is not a leaf beside a leaf keeps the merge at the end.

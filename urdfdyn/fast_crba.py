@@ -203,6 +203,7 @@ class CrbaModel:
     coordinate: Array
     offset: Array | None
     sliding_leaves: NDArray[np.int64]
+    folded: NDArray[np.bool_]
     wrench_rows: tuple[slice, ...]
     inertia_rows: tuple[slice, ...]
     root_carry: NDArray[np.bool_]
@@ -350,7 +351,22 @@ def crba_model(model: Model) -> CrbaModel:
     z_basis = np.where(revolute[:, None, None], _DOUBLE_ANGLE_Z, np.eye(5))
     # The joints whose cos θ, sin θ rows are needed: turns below another joint (a root's own
     # turn does not change M).
-    turned = np.flatnonzero(revolute & (parent >= 0))
+    W_leaf_inertia = P25 @ motion @ E @ z_basis
+    W_leaf_own = W_own @ E_own @ z_basis
+    # A merged mimic leaf j whose z is linear in its coordinate leaf's (z_j = A z_a: a slide,
+    # or a turn by ±θ_a + β) is folded into the constants of a: W_a += (m) W_j A, and is
+    # skipped in the recursion (a writes Ic_λ first if j did).
+    folded = np.zeros(n, dtype=bool)
+    first = first.copy()
+    for a, joints in enumerate(merged_into):
+        for j, multiplier in joints:
+            A = _mimic_z_map(model, j, a, bool(revolute[j]))
+            if A is None:
+                continue
+            W_leaf_own[a] += multiplier * W_leaf_own[j] @ A
+            W_leaf_inertia[a] += W_leaf_inertia[j] @ A
+            folded[j], first[a] = True, first[a] or first[j]
+    turned = np.flatnonzero(revolute & (parent >= 0) & ~folded)
     # Below a root λ only ξ_λᵀ of the parent-frame quantities is read (M_λλ, M_λj): the rows
     # TZ of the wrenches and IZZ of the inertia (FZ and M_ for a slide).
     below_root = np.array([parent[i] >= 0 and parent[parent[i]] < 0 for i in range(n)], bool)
@@ -371,8 +387,8 @@ def crba_model(model: Model) -> CrbaModel:
         W_inertia=P25 @ motion @ _DOUBLE_ANGLE_Y,
         W_wrench=W_wrench,
         W_own=W_own @ _DOUBLE_ANGLE_Y,
-        W_leaf_inertia=P25 @ motion @ E @ z_basis,
-        W_leaf_own=W_own @ E_own @ z_basis,
+        W_leaf_inertia=W_leaf_inertia,
+        W_leaf_own=W_leaf_own,
         revolute=revolute,
         parent=parent,
         end=end,
@@ -388,7 +404,8 @@ def crba_model(model: Model) -> CrbaModel:
         between_merged=between_merged,
         coordinate=model.coordinate_matrix.copy(),
         offset=model.joint_offset[:, None].copy() if np.any(model.joint_offset) else None,
-        sliding_leaves=np.flatnonzero(leaf & ~revolute),
+        sliding_leaves=np.flatnonzero(leaf & ~revolute & ~folded),
+        folded=folded,
         wrench_rows=tuple(wrench_rows),
         inertia_rows=tuple(inertia_rows),
         root_carry=below_root & revolute,
@@ -402,6 +419,30 @@ def crba_model(model: Model) -> CrbaModel:
     )
     _CRBA[model] = result
     return result
+
+
+def _mimic_z_map(model: Model, j: int, a: int, revolute: bool) -> Array | None:
+    """A (5, 5) with z_j = A z_a for a mimic joint j of the coordinate of joint a (θ_j =
+    α θ_a + β), z = (cos θ, sin θ, sin² θ, cos θ sin θ, 1) or (d, d², 0, 0, 1) for a slide;
+    None when z_j is not linear in z_a (a turn with α ≠ ±1). Fitted on sample angles and
+    checked there."""
+    alpha = model.joint_multiplier[j] / model.joint_multiplier[a]
+    beta = model.joint_offset[j] - alpha * model.joint_offset[a]
+    if revolute and abs(abs(alpha) - 1.0) > 1e-15:
+        return None
+
+    def z(theta: Array) -> Array:
+        if revolute:
+            c, s = np.cos(theta), np.sin(theta)
+            return np.array([c, s, s * s, c * s, np.ones_like(theta)])
+        return np.array([theta, theta * theta, 0 * theta, 0 * theta, np.ones_like(theta)])
+
+    theta_a = np.linspace(-3.0, 3.0, 13)
+    z_a, z_j = z(theta_a), z(alpha * theta_a + beta)
+    A = np.linalg.lstsq(z_a.T, z_j.T, rcond=None)[0].T
+    scale = max(1.0, float(np.max(np.abs(z_j))))
+    assert np.max(np.abs(A @ z_a - z_j)) <= 1e-12 * scale, "mimic z map is not linear"
+    return A
 
 
 def mass_matrix_aligned(model: Model, q: Array) -> Array:
@@ -580,6 +621,9 @@ def joint_mass_matrix(
         # M_ii = ξᵢᵀ Icᵢ ξᵢ (Izz, or m for a slide); M_ij = ξᵢᵀ F_j for j below i in its
         # subtree (every F_j now in the frame of i).
         if K.leaf[i]:
+            # A folded mimic leaf is in its coordinate leaf's constants (M_θ[j, j] unused).
+            if K.folded[i]:
+                continue
             M[i, i] = K.leaf_diagonal[i]
             if p < 0:
                 continue
@@ -588,7 +632,8 @@ def joint_mass_matrix(
             Fp, own, shared = F[1 - K.depth[i] % 2], K.wrench_rows[i], K.inertia_rows[i]
             np.matmul(K.W_leaf_own[i, own], trig[:, i], out=Fp[own, i])
             for j, multiplier in K.merged[i]:
-                Fp[own, i] += multiplier * Fp[own, j]
+                if not K.folded[j]:
+                    Fp[own, i] += multiplier * Fp[own, j]
             if K.first[i]:
                 np.matmul(K.W_leaf_inertia[i, shared], trig[:, i], out=Ic[p, shared])
             else:
