@@ -44,7 +44,10 @@ map to coordinates by M_q = Sᵀ M_θ S, with S = ``model.coordinate_matrix`` id
 merges: each mimic joint's row and column are added (× multiplier) to its coordinate's.
 When every mimic joint is a leaf beside its coordinate's leaf (grippers' fingers), the merge
 is done on the columns instead, F_a += m F_j in the parent frame, before they are carried:
-the mimic's pairs are never formed (the Panda: 28 carried pairs instead of 35).
+the mimic's pairs are never formed (the Panda: 28 carried pairs instead of 35). When the
+mimic leaf's z is linear in its coordinate leaf's (a slide, or a turn by ±θ + β: the
+Panda's second finger), that merge is folded into the leaf's constant matrices
+(``folded``), and the mimic leaf is skipped.
 """
 
 from __future__ import annotations
@@ -175,10 +178,12 @@ class CrbaModel:
     and M_ for a prismatic root); ``root_carry`` (n,): a turn below a root, whose columns
     are carried by ``W_root`` (n, 3, 6): rows a₀, a₁, a₂ with ξ_λᵀ F in the parent frame =
     c (a₀ · F) + s (a₁ · F) + a₂ · F for F in the joint's frame;
+    ``folded`` (n,): merged mimic leaves whose z = A z_a is linear in their coordinate
+    leaf's, folded into its W_leaf_* (W_a += m W_j A) and skipped (``first`` moved to a);
     ``turned``: (lo, hi), the joints lo..hi−1 cover every turn below another joint (those
     whose cos θ, sin θ are computed); ``theta_is_q``: θ = q (no coupling, no offsets),
     else θ = ``coordinate`` q + ``offset``
-    ((n, nq), (n, 1) or None); ``sliding_leaves``: the prismatic leaves; ``between_lower``,
+    ((n, nq), (n, 1) or None); ``sliding_leaves``: the prismatic leaves (not folded); ``between_lower``,
     ``between_merged``: (rows, columns) between branches, in the lower triangle, in the rows
     and columns that mimic joints merge into."""
 
