@@ -182,8 +182,8 @@ class CrbaModel:
     leaf's, folded into its W_leaf_* (W_a += m W_j A) and skipped (``first`` moved to a);
     ``turned``: (lo, hi), the joints lo..hi−1 cover every turn below another joint (those
     whose cos θ, sin θ are computed); ``theta_is_q``: θ = q (no coupling, no offsets),
-    else θ = ``coordinate`` q + ``offset``
-    ((n, nq), (n, 1) or None); ``sliding_leaves``: the prismatic leaves (not folded); ``between_lower``,
+    else θ = ``coordinate`` q + ``offset`` ((n, nq), (n, 1) or None); ``sliding_leaves``:
+    the prismatic leaves (not folded); ``between_lower``,
     ``between_merged``: (rows, columns) between branches, in the lower triangle, in the rows
     and columns that mimic joints merge into."""
 
