@@ -33,7 +33,8 @@ by the CRBA in the aligned joint frames C'ᵢ, where every joint axis is z:
    M_λj = c (a₀ · F_j) + s (a₁ · F_j) + a₂ · F_j for its columns (one (3, 6) product per
    column, 3 elementwise passes, instead of the 8 products and the (6, 14) one).
 3. **Components first, chunks.** Everything is (components, samples) rows over chunks of at
-   most ``CHUNK`` samples, the working arrays reused from chunk to chunk (and kept for the
+   most ``CHUNK`` samples, the working arrays reused from chunk to chunk (the composite
+   inertias share a few blocks, by liveness) (and kept for the
    next call in the thread, up to ``WORKING_BYTES``); forward dynamics
    factors the (nq, nq, B) block by a left-looking Cholesky of elementwise operations in the
    same layout.
@@ -178,6 +179,9 @@ class CrbaModel:
     and M_ for a prismatic root); ``root_carry`` (n,): a turn below a root, whose columns
     are carried by ``W_root`` (n, 3, 6): rows a₀, a₁, a₂ with ξ_λᵀ F in the parent frame =
     c (a₀ · F) + s (a₁ · F) + a₂ · F for F in the joint's frame;
+    ``slot`` (n,), ``n_slots``: the working block of each joint's composite inertia (−1 for
+    a leaf), shared by those that are not live at once (Ic_λ lives from its first child's
+    step to its own: a chain needs two);
     ``folded`` (n,): merged mimic leaves whose z = A z_a is linear in their coordinate
     leaf's, folded into its W_leaf_* (W_a += m W_j A) and skipped (``first`` moved to a);
     ``turned``: (lo, hi), the joints lo..hi−1 cover every turn below another joint (those
@@ -209,6 +213,8 @@ class CrbaModel:
     offset: Array | None
     sliding_leaves: NDArray[np.int64]
     folded: NDArray[np.bool_]
+    slot: NDArray[np.int64]
+    n_slots: int
     wrench_rows: tuple[slice, ...]
     inertia_rows: tuple[slice, ...]
     root_carry: NDArray[np.bool_]
@@ -372,6 +378,21 @@ def crba_model(model: Model) -> CrbaModel:
             W_leaf_inertia[a] += W_leaf_inertia[j] @ A
             folded[j], first[a] = True, first[a] or first[j]
     turned = np.flatnonzero(revolute & (parent >= 0) & ~folded)
+    # Ic_λ is live from its first child's write to λ's own step: the composite inertias share
+    # ``slot``s (a chain: two), so that few working rows are touched per chunk.
+    slot = np.full(n, -1, dtype=np.int64)
+    free: list[int] = []
+    n_slots = 0
+    for i in reversed(range(n)):
+        if folded[i]:
+            continue
+        if parent[i] >= 0 and first[i]:
+            if free:
+                slot[parent[i]] = free.pop()
+            else:
+                slot[parent[i]], n_slots = n_slots, n_slots + 1
+        if not leaf[i]:
+            free.append(int(slot[i]))
     # Below a root λ only ξ_λᵀ of the parent-frame quantities is read (M_λλ, M_λj): the rows
     # TZ of the wrenches and IZZ of the inertia (FZ and M_ for a slide).
     below_root = np.array([parent[i] >= 0 and parent[parent[i]] < 0 for i in range(n)], bool)
@@ -411,6 +432,8 @@ def crba_model(model: Model) -> CrbaModel:
         offset=model.joint_offset[:, None].copy() if np.any(model.joint_offset) else None,
         sliding_leaves=np.flatnonzero(leaf & ~revolute & ~folded),
         folded=folded,
+        slot=slot,
+        n_slots=n_slots,
         wrench_rows=tuple(wrench_rows),
         inertia_rows=tuple(inertia_rows),
         root_carry=below_root & revolute,
@@ -583,7 +606,12 @@ def joint_mass_matrix(
     upper triangle alone."""
     n, B = theta.shape
     if scratch is None or B not in scratch:
-        work = (_rows((5,), n * B), _rows((n, 25), B), _rows((2, 14), n * B), _rows((n, 3), B))
+        work = (
+            _rows((5,), n * B),
+            _rows((K.n_slots, 25), B),
+            _rows((2, 14), n * B),
+            _rows((n, 3), B),
+        )
         # The constant rows: z[4] = 1 and Ic[:, 24] = 1 (the parent's own body).
         work[0][4] = 1.0
         work[1][:, 24] = 1.0
@@ -622,7 +650,7 @@ def joint_mass_matrix(
     F = F_rows.reshape(2, 14, n, B)
     for i in reversed(range(n)):
         p = K.parent[i]
-        Ici, Fd = Ic[i], F[K.depth[i] % 2]
+        Fd = F[K.depth[i] % 2]
         # M_ii = ξᵢᵀ Icᵢ ξᵢ (Izz, or m for a slide); M_ij = ξᵢᵀ F_j for j below i in its
         # subtree (every F_j now in the frame of i).
         if K.leaf[i]:
@@ -640,10 +668,11 @@ def joint_mass_matrix(
                 if not K.folded[j]:
                     Fp[own, i] += multiplier * Fp[own, j]
             if K.first[i]:
-                np.matmul(K.W_leaf_inertia[i, shared], trig[:, i], out=Ic[p, shared])
+                np.matmul(K.W_leaf_inertia[i, shared], trig[:, i], out=Ic[K.slot[p], shared])
             else:
-                Ic[p, shared] += K.W_leaf_inertia[i, shared] @ trig[:, i]
+                Ic[K.slot[p], shared] += K.W_leaf_inertia[i, shared] @ trig[:, i]
             continue
+        Ici = Ic[K.slot[i]]
         np.copyto(M[i, i], Ici[IZZ if K.revolute[i] else M_])
         for start, stop in K.carried[i]:
             row = Fd[TZ if K.revolute[i] else FZ, start:stop]
@@ -688,9 +717,9 @@ def joint_mass_matrix(
             )
         # Ic_λ (+)= P_i · (joint motion of Icᵢ).
         if K.first[i]:
-            np.matmul(K.W_inertia[i, shared], Ici, out=Ic[p, shared])
+            np.matmul(K.W_inertia[i, shared], Ici, out=Ic[K.slot[p], shared])
         else:
-            Ic[p, shared] += K.W_inertia[i, shared] @ Ici
+            Ic[K.slot[p], shared] += K.W_inertia[i, shared] @ Ici
     return M
 
 
