@@ -34,10 +34,9 @@ by the CRBA in the aligned joint frames C'ᵢ, where every joint axis is z:
    column, 3 elementwise passes, instead of the 8 products and the (6, 14) one).
 3. **Components first, chunks.** Everything is (components, samples) rows over chunks of at
    most ``CHUNK`` samples, the working arrays reused from chunk to chunk (the composite
-   inertias share a few blocks, by liveness) (and kept for the
-   next call in the thread, up to ``WORKING_BYTES``); forward dynamics
-   factors the (nq, nq, B) block by a left-looking Cholesky of elementwise operations in the
-   same layout.
+   inertias share a few blocks, by liveness; all are kept for the next call in the thread,
+   up to ``WORKING_BYTES``); forward dynamics factors the (nq, nq, B) block by a
+   left-looking Cholesky of elementwise operations in the same layout.
 
 M_ij is a coordinate-free quantity (ξᵢᵀ Ic_j ξⱼ in any common frame), so the result equals
 the root-frame Property 2 to rounding; tests check that on every robot. Coupled mimic joints
@@ -360,8 +359,6 @@ def crba_model(model: Model) -> CrbaModel:
     E_own[~revolute, :10, 4] = inertia[~revolute]
     # The turns read the rows (c, s, s², c s) (a slide: E has no columns 2, 3).
     z_basis = np.where(revolute[:, None, None], _DOUBLE_ANGLE_Z, np.eye(5))
-    # The joints whose cos θ, sin θ rows are needed: turns below another joint (a root's own
-    # turn does not change M).
     W_leaf_inertia = P25 @ motion @ E @ z_basis
     W_leaf_own = W_own @ E_own @ z_basis
     # A merged mimic leaf j whose z is linear in its coordinate leaf's (z_j = A z_a: a slide,
@@ -377,6 +374,8 @@ def crba_model(model: Model) -> CrbaModel:
             W_leaf_own[a] += multiplier * W_leaf_own[j] @ A
             W_leaf_inertia[a] += W_leaf_inertia[j] @ A
             folded[j], first[a] = True, first[a] or first[j]
+    # The joints whose cos θ, sin θ rows are needed: turns below another joint (a root's own
+    # turn does not change M), but for the folded leaves.
     turned = np.flatnonzero(revolute & (parent >= 0) & ~folded)
     # Ic_λ is live from its first child's write to λ's own step: the composite inertias share
     # ``slot``s (a chain: two), so that few working rows are touched per chunk.
@@ -601,7 +600,8 @@ def joint_mass_matrix(
     upper: bool = True,
 ) -> Array:
     """Fill M (n, n, B) (zero off the tree) with M_θ at the joint positions theta (n, B), by
-    the CRBA in the aligned frames; returns M. ``scratch`` keeps the working arrays between
+    the CRBA in the aligned frames (the merged mimic leaves already in their coordinates'
+    rows and columns, their own left out); returns M. ``scratch`` keeps the working arrays between
     calls (fresh pages cost more than the arithmetic on them); ``upper=False`` leaves the
     upper triangle alone."""
     n, B = theta.shape
