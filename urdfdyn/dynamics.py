@@ -68,6 +68,19 @@ def inverse_dynamics(
         tau = inverse_dynamics_one(model, q, qd, qdd, Vd0)
         if tau is not None:
             return tau
+    if tool_wrenches is None:
+        states = _plain_batch(model, q=q, qd=qd, qdd=qdd)
+        if states is not None:
+            # float64 arrays (..., nq) of one shape: the finite check is done chunk by chunk on
+            # the rows the recursion reads (urdfdyn.fast), which calls batch_states' full check
+            # (the error naming the first bad entry) only when a chunk's sum is not finite.
+            shape = states[0].shape
+            flat = [a.reshape(-1, model.nq) for a in states]
+
+            def check(q=q, qd=qd, qdd=qdd) -> None:
+                _checked_states(model, {"q": q, "qd": qd, "qdd": qdd})
+
+            return inverse_dynamics_aligned(model, *flat, Vd0, check=check).reshape(shape)
     q, qd, qdd = batch_states(model, q=q, qd=qd, qdd=qdd)
     if tool_wrenches is None:
         if q.ndim == 1:
@@ -299,6 +312,19 @@ def batch_states(model: Model, **arrays: ArrayLike) -> list[Array]:
             if math.isfinite(total):
                 return out
     return _checked_states(model, arrays)
+
+
+def _plain_batch(model: Model, **arrays: ArrayLike) -> list[Array] | None:
+    """The arrays themselves when all are float64 ndarrays of one shape (..., nq) with at least
+    one batch axis (their values not checked), else None."""
+    out = list(arrays.values())
+    shape = getattr(out[0], "shape", ())
+    if len(shape) < 2 or shape[-1] != model.nq:
+        return None
+    for a in out:
+        if type(a) is not np.ndarray or a.dtype != np.float64 or a.shape != shape:
+            return None
+    return out
 
 
 def _real_array(name: str, value: ArrayLike) -> Array:

@@ -31,7 +31,9 @@ recursion is then one numpy call on a range of rows (about 15 calls per joint an
 
 from __future__ import annotations
 
+import math
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from weakref import WeakKeyDictionary
 
@@ -240,6 +242,9 @@ class _Rows:
 
     def __init__(self, am: AlignedModel, B: int):
         n = len(am.parent)
+        # Rows a whole number of 4 KiB pages apart fall in the same cache sets (B = 4096:
+        # the recursion ~15 % slower): such widths get one more LANES of columns.
+        B += LANES if B % 512 == 0 else 0
         self.theta = np.empty((n, B))
         self.rates = np.empty((n, 2, B))
         self.c, self.s = np.empty((n, B)), np.empty((n, B))
@@ -307,10 +312,18 @@ def joint_forces_aligned(
 
 
 def inverse_dynamics_aligned(
-    model: Model, q: Array, qd: Array, qdd: Array, base_acceleration: ArrayLike
+    model: Model,
+    q: Array,
+    qd: Array,
+    qdd: Array,
+    base_acceleration: ArrayLike,
+    check: Callable[[], object] | None = None,
 ) -> Array:
     """τ (N, nq) in coordinates for q, qd, qdd (N, nq), chunk by chunk from the coordinates
-    on, so that the extra memory is a few chunks whatever N is."""
+    on, so that the extra memory is a few chunks whatever N is.
+
+    ``check``, if given, is called when a chunk's inputs are not all finite (the sum of its
+    rows is not finite): it raises the error, or returns when the sum merely overflowed."""
     N = q.shape[0]
     am = aligned(model)
     Vd0 = np.asarray(base_acceleration, dtype=float)
@@ -344,7 +357,15 @@ def inverse_dynamics_aligned(
                 np.take(x[:nq], coordinate[nq:], axis=0, out=x[nq:])
             else:
                 np.take(x_q[rows].T, coordinate, axis=0, out=x)
-            if not unit:
+        # The inputs are finite when the sums of their rows are (or when a sum overflowed).
+        if check is not None:
+            with np.errstate(over="ignore", invalid="ignore"):
+                total = float(np.add.reduce(theta, axis=None))
+                total += float(np.add.reduce(ws.rates[:, :, :b], axis=None))
+            if not math.isfinite(total):
+                check()
+        if not unit:
+            for x in (theta, theta_d, theta_dd):
                 np.multiply(x, multiplier, out=x)
         if not no_offset:
             np.add(theta, offset, out=theta)
