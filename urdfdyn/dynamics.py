@@ -75,7 +75,7 @@ def inverse_dynamics(
             # the rows the recursion reads (urdfdyn.fast), which calls batch_states' full check
             # (the error naming the first bad entry) only when a chunk's sum is not finite.
             shape = states[0].shape
-            flat = [a.reshape(-1, model.nq) for a in states]
+            flat = [a.reshape(math.prod(shape[:-1]), model.nq) for a in states]
 
             def check(q=q, qd=qd, qdd=qdd) -> None:
                 _checked_states(model, {"q": q, "qd": qd, "qdd": qdd})

@@ -9,11 +9,11 @@ Same equations as :func:`urdfdyn.dynamics.joint_forces`, four changes of arrange
    matrices applied to the whole batch at once (one matrix product).
 2. **Components first.** Twists and wrenches are stored as component rows (6, B), so the
    planar rotations are a few vector operations on whole rows.
-3. **Constants folded into matrix products.** A rotation by θ is c·P + s·Q where P and
-   Q = J P (J: (x, y) → (y, −x)) are both rows of one constant matrix product; the bias
+3. **Constants folded into matrix products.** A rotation by θ is c·P + s·J P on the xy rows P
+   (J: (x, y) → (y, −x), a swap of two row ranges times the rows (s, −s)); the bias
    wrench −adᵀ_V M V is a constant (6 × 18) matrix times the products ω_k V_j, stacked over
    V̇ so that Fᵢ = [Cᵢ | Mᵢ] [ωV; V̇ᵢ] is one product; the backward step Adᵀ of every child
-   plus the rotation's P and Q rows is one product per joint. cos θ and sin θ come from
+   is one product per joint. cos θ and sin θ come from
    tan(θ/2) (numpy vectorizes tan, not cos and sin).
 4. **Chunks.** Samples are processed in chunks of about ``CHUNK`` (N split into equal
    widths, :func:`_chunk_size`) so that the working set stays in cache and memory stays flat
@@ -62,14 +62,13 @@ LANES = 8
 kernels here: then a sample's τ does not depend on the batch around it, to the bit (the
 command line's output does not depend on --chunk-rows)."""
 
-# Rows of a joint's forward block Z (38, B), by (twist, standard (v, ω) index, sign):
+# Rows of a joint's forward block Z (30, B), by (twist, standard (v, ω) index, sign):
 #   0..17  products ω_k V_j (``PRODUCTS``), then the 24 rows (products; V̇) are contiguous
-#   18..27 V̇ as (ω_x, v_x, ω_y, v_y, ω_z, v_z), then Q = J P of its xy rows P (first four),
-#          J (x, y) = (y, −x) on the x pair (ω_x, v_x) and the y pair (ω_y, v_y)
-#   28..37 V, the same rows
-# so that every step works on a range of rows (or two, 10 apart).
+#   18..23 V̇ as (ω_x, v_x, ω_y, v_y, ω_z, v_z): its xy rows P (first four) are the x pair
+#          (ω_x, v_x) and the y pair (ω_y, v_y)
+#   24..29 V, the same rows
+# so that every step works on a range of rows (or two, 6 apart).
 V_ROWS = ((3, 1), (0, 1), (4, 1), (1, 1), (5, 1), (2, 1))
-Q_ROWS = ((4, 1), (1, 1), (3, -1), (0, -1))
 PRODUCTS = tuple((k, j) for k in (0, 2, 4) for j in range(6))
 """Products V_k V_j (indices into V's rows, k an ω row) that the bias wrench is linear in: the
 products ω ω (three of them twice) and ω v (the products v v drop out: v × (m v) = 0)."""
@@ -83,10 +82,10 @@ class AlignedModel:
 
     ``X`` (n, 6, 6) = Ad_{H⁻¹}, ``M`` (n, 6, 6) the inertias in the aligned frames (both in
     the standard (v, ω) orders), ``revolute`` (n,) bool, ``parent`` (n,) int. The rest are the
-    matrices of the chunked recursion in its row orders: ``forward`` (n, 10, 6) = [X; J X]
+    matrices of the chunked recursion in its row orders: ``forward`` (n, 6, 6) = X
     (for V̇ and V alike), ``inputs`` (6, 6) the standard components -> twist rows,
     ``force`` (n, 6, 24) = [C | M] (bias coefficients of ``PRODUCTS``, inertia),
-    ``backward`` (n arrays (10 or 8, 6 + 10 k)) = [I; E] [I | Xᵀ of the k children], and the
+    ``backward`` (n arrays (6, 6 + 6 k)) = [I | Xᵀ of the k children], and the
     layout of the wrench rows: ``own_row``, ``slot_row``, ``tau_row`` (n,), ``n_rows``;
     ``buffer`` (n,) the forward block each joint uses, ``n_buffers``."""
 
@@ -175,19 +174,18 @@ def aligned(model: Model) -> AlignedModel:
         M[i] = Ad_R.T @ model.body_inertia[i] @ Ad_R
 
     wr = WRENCH_ROWS
-    # Forward: [X; J X] in the block's rows, for V̇ and V alike.
-    V_in, Q = _row_matrix(V_ROWS), _row_matrix(Q_ROWS)
-    rows = np.vstack([V_in, Q])
-    forward = np.zeros((n, 10, 6))
+    # Forward: X in the block's rows, for V̇ and V alike.
+    V_in = _row_matrix(V_ROWS)
+    forward = np.zeros((n, 6, 6))
     for i in range(n):
-        forward[i] = rows @ X[i] @ V_in.T
+        forward[i] = V_in @ X[i] @ V_in.T
     # F = [C | M] [ω_k V_j; V̇]: wrench rows.
     force = np.zeros((n, 6, len(PRODUCTS) + 6))
     for i in range(n):
         force[i] = np.hstack([_bias_coefficients(M[i]), M[i][wr] @ V_in.T])
 
-    # Wrench rows: each joint's own F (6), then a slot of 10 per child, holding the child's
-    # Adᵀ_{exp(ξθ)⁻¹} F (6) and 4 scratch rows; one slot per tree root after everything.
+    # Wrench rows: each joint's own F (6), then a slot of 6 per child, holding the child's
+    # Adᵀ_{exp(ξθ)⁻¹} F; one slot per tree root after everything.
     children = [[c for c in range(n) if parent[c] == i] for i in range(n)]
     own_row, slot_row = np.zeros(n, np.int64), np.zeros(n, np.int64)
     row = 0
@@ -196,23 +194,15 @@ def aligned(model: Model) -> AlignedModel:
         row += 6
         for c in children[i]:
             slot_row[c] = row
-            row += 10
+            row += 6
     for i in np.flatnonzero(parent < 0):
         slot_row[i] = row
-        row += 10
+        row += 6
     tau_row = slot_row + np.where(revolute, 5, 4)
-    # Backward: slot of i in λ(i) = [I; E] [I | X̃ᵀ_c ...] (stack of i), with E the rows that
-    # a rotation by +θ multiplies by s, (−y, x) on (f_x, f_y), (m_x, m_y), or for a
-    # translation along z the rows (−f_y, f_x) that d multiplies into (m_x, m_y).
-    e = np.eye(6)
-    rotate = np.vstack([e, -e[1], e[0], -e[3], e[2]])
-    translate = np.vstack([e, -e[1], e[0]])
+    # Backward: slot of i in λ(i) = [I | X̃ᵀ_c ...] (stack of i: own F, children's slots).
     backward = []
     for i in range(n):
-        blocks = [e]
-        for c in children[i]:
-            blocks.append(np.hstack([X[c].T[wr][:, wr], np.zeros((6, 4))]))
-        backward.append((rotate if revolute[i] else translate) @ np.hstack(blocks))
+        backward.append(np.hstack([np.eye(6)] + [X[c].T[wr][:, wr] for c in children[i]]))
 
     # Forward blocks: a joint's block lives until its last child has read it.
     buffer, free, n_buffers = np.zeros(n, np.int64), [], 0
@@ -238,7 +228,7 @@ def aligned(model: Model) -> AlignedModel:
 class _Rows:
     """The arrays of one call, (…, B) each, reused chunk after chunk (a partial last chunk
     uses their first b columns): the inputs θ (n, B), (θ̈, θ̇) (n, 2, B), then cos θ, sin θ,
-    (θ̇, −θ̇), the forward blocks and the wrench rows."""
+    (θ̇, −θ̇), (sin θ, −sin θ), the forward blocks, the wrench rows and two scratch blocks."""
 
     def __init__(self, am: AlignedModel, B: int):
         n = len(am.parent)
@@ -249,11 +239,11 @@ class _Rows:
         self.rates = np.empty((n, 2, B))
         self.c, self.s = np.empty((n, B)), np.empty((n, B))
         self.rates_j = np.empty((n, 2, 1, B))
-        self.blocks = np.zeros((am.n_buffers, 38, B))
-        # zeros: the 2 scratch rows of a translation slot are never written, and its
-        # parent multiplies them by 0 (which must not meet a NaN of uninitialized memory)
+        self.s_j = np.empty((n, 2, 1, B))
+        self.blocks = np.zeros((am.n_buffers, 30, B))
         self.F = np.zeros((am.n_rows, B))
         self.t = np.empty((2, 2, B))
+        self.r = np.empty((2, 2, 2, B))
 
 
 _LAST_ROWS = threading.local()
@@ -392,7 +382,7 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
     rows F (n_rows, B) (B = b padded to ``LANES`` with θ = θ̇ = θ̈ = 0), in which row
     ``tau_row[i]`` is τᵢ.
 
-    Joint i's forward block Z (38, B) holds the rows listed at ``V_ROWS`` (module top)."""
+    Joint i's forward block Z (30, B) holds the rows listed at ``V_ROWS`` (module top)."""
     n, B = len(am.parent), _padded(b)
     ws.theta[:, b:B] = 0.0
     ws.rates[..., b:B] = 0.0
@@ -412,7 +402,11 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
     rates_j = ws.rates_j[..., :B]
     np.copyto(rates_j[:, 0, 0], rates[:, 1])
     np.negative(rates[:, 1], out=rates_j[:, 1, 0])
-    blocks, F, t = ws.blocks[..., :B], ws.F[:, :B], ws.t[..., :B]
+    # (s, −s) for the rotations' J P terms
+    s_j = ws.s_j[..., :B]
+    np.copyto(s_j[:, 0, 0], s)
+    np.negative(s, out=s_j[:, 1, 0])
+    blocks, F, t, r = ws.blocks[..., :B], ws.F[:, :B], ws.t[..., :B], ws.r[..., :B]
     # V̇₀ = (−g, 0) in the block's rows (V₀ = 0)
     base = am.inputs @ Vd0
     # the per-joint layout as Python ints (indexing numpy arrays by joint costs more)
@@ -424,19 +418,20 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
     for i in range(n):
         p = parent[i]
         Z = blocks[buffer[i]]
-        W = Z[18:38].reshape(2, 10, B)  # (V̇, V) × (twist rows, Q rows)
-        # [P; Q] = [X; J X] (V̇_λ, V_λ), with V₀ = 0.
+        W = Z[18:30].reshape(2, 6, B)  # (V̇, V) × twist rows
+        # X (V̇_λ, V_λ), with V₀ = 0.
         if p < 0:
             W[0] = (am.forward[i] @ base)[:, None]
             W[1] = 0.0
         else:
-            parent_W = blocks[buffer[p]][18:38].reshape(2, 10, B)[:, 0:6]
-            _product(am.forward[i], parent_W, W)
+            _product(am.forward[i], blocks[buffer[p]][18:30].reshape(2, 6, B), W)
         if revolute[i]:
-            # Ad_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (y, −x) on the xy rows P of V̇ and V.
-            np.multiply(W[:, 0:4], c[i], out=W[:, 0:4])
-            np.multiply(W[:, 6:10], s[i], out=W[:, 6:10])
-            np.add(W[:, 0:4], W[:, 6:10], out=W[:, 0:4])
+            # Ad_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (y, −x) on the xy rows P of V̇ and V
+            # (the x pair and the y pair swapped, times (s, −s)).
+            P = W[:, 0:4].reshape(2, 2, 2, B)
+            np.multiply(P[:, ::-1], s_j[i], out=r)
+            np.multiply(P, c[i], out=P)
+            np.add(P, r, out=P)
             # + ξ (θ̈, θ̇) on the ω_z rows.
             np.add(W[:, 4], rates[i], out=W[:, 4])
             # − ad_{e_z θ̇} V = θ̇ (y, −x) on both 3-vectors: (V̇_x, V̇_y) += θ̇ (V_y, −V_x).
@@ -444,20 +439,21 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
             np.add(W[0, 0:4].reshape(2, 2, B), t, out=W[0, 0:4].reshape(2, 2, B))
         else:
             # Ad_{Tz(d)⁻¹}: v ← v − d e_z × ω, (v_x, v_y) += d (ω_y, −ω_x), on V̇ and V.
-            np.multiply(W[:, 6:10:2], theta[i], out=W[:, 6:10:2])
-            np.add(W[:, 1:4:2], W[:, 6:10:2], out=W[:, 1:4:2])
+            np.multiply(W[:, 2::-2], theta[i], out=r[0])
+            np.add(W[:, 1], r[0, :, 0], out=W[:, 1])
+            np.subtract(W[:, 3], r[0, :, 1], out=W[:, 3])
             # + ξ (θ̈, θ̇) on the v_z rows.
             np.add(W[:, 5], rates[i], out=W[:, 5])
             # − ad_{e_z θ̇} V = −θ̇ (e_z × ω, 0): (v̇_x, v̇_y) += θ̇ (ω_y, −ω_x).
             np.multiply(W[1, 2::-2], rates_j[i, :, 0], out=t[0])
             np.add(W[0, 1:4:2], t[0], out=W[0, 1:4:2])
         # Products ω_k V_j (rows 0..17), then Fᵢ = [Cᵢ | Mᵢ] [ω_k V_j; V̇ᵢ].
-        V = Z[28:34]
+        V = Z[24:30]
         np.multiply(V[0:5:2, None], V, out=Z[0:18].reshape(3, 6, B))
         _product(am.force[i], Z[0:24], F[own_row[i] : own_row[i] + 6])
 
     # Backward recursion: τᵢ = ξᵢᵀ Fᵢ, F_λ += Adᵀ_{H⁻¹} Adᵀ_{exp(ξθ)⁻¹} Fᵢ. The slot of i in λ(i)
-    # gets [I; E] Fᵢ with Fᵢ = [I | X̃ᵀ_c ...] (own F; children's slots), then the rotation.
+    # gets Fᵢ = [I | X̃ᵀ_c ...] (own F; children's slots), then the rotation.
     for i in reversed(range(n)):
         K = am.backward[i]
         stack = F[own_row[i] : own_row[i] + K.shape[1]]
@@ -466,13 +462,16 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
         if parent[i] < 0:
             continue  # only τ (a z row, which the rotation leaves alone) is needed
         if revolute[i]:
-            # Adᵀ_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (−y, x) on f and m.
-            np.multiply(Y[0:4], c[i], out=Y[0:4])
-            np.multiply(Y[6:10], s[i], out=Y[6:10])
-            np.add(Y[0:4], Y[6:10], out=Y[0:4])
+            # Adᵀ_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (−y, x) on f and m (x and y swapped, times
+            # (−s, s)).
+            P = Y[0:4].reshape(2, 2, B)
+            np.multiply(P[:, ::-1], s_j[i, ::-1, 0], out=t)
+            np.multiply(P, c[i], out=P)
+            np.add(P, t, out=P)
         else:
             # Adᵀ_{Tz(d)⁻¹}: m ← m + d e_z × f, i.e. (m_x, m_y) += d (−f_y, f_x).
-            np.multiply(Y[6:8], theta[i], out=Y[6:8])
-            np.add(Y[2:4], Y[6:8], out=Y[2:4])
+            np.multiply(Y[1::-1], theta[i], out=t[0])
+            np.subtract(Y[2], t[0, 0], out=Y[2])
+            np.add(Y[3], t[0, 1], out=Y[3])
     # τᵢ is the m_z (revolute) or f_z (prismatic) row am.tau_row[i] of F.
     return F
