@@ -227,8 +227,9 @@ def aligned(model: Model) -> AlignedModel:
 
 class _Rows:
     """The arrays of one call, (…, B) each, reused chunk after chunk (a partial last chunk
-    uses their first b columns): the inputs θ (n, B), (θ̈, θ̇) (n, 2, B), then cos θ, sin θ,
-    (θ̇, −θ̇), (sin θ, −sin θ), the forward blocks, the wrench rows and two scratch blocks."""
+    uses their first b columns): the inputs θ (n, B) and (θ̈, θ̇, −θ̇) (n, 3, B) (the rows
+    (θ̈, θ̇) and (θ̇, −θ̇) overlap), then cos θ, (sin θ, −sin θ), the forward blocks, the wrench
+    rows and two scratch blocks."""
 
     def __init__(self, am: AlignedModel, B: int):
         n = len(am.parent)
@@ -236,9 +237,8 @@ class _Rows:
         # the recursion ~15 % slower): such widths get one more LANES of columns.
         B += LANES if B % 512 == 0 else 0
         self.theta = np.empty((n, B))
-        self.rates = np.empty((n, 2, B))
-        self.c, self.s = np.empty((n, B)), np.empty((n, B))
-        self.rates_j = np.empty((n, 2, 1, B))
+        self.rates = np.empty((n, 3, B))
+        self.c = np.empty((n, B))
         self.s_j = np.empty((n, 2, 1, B))
         self.blocks = np.zeros((am.n_buffers, 30, B))
         self.F = np.zeros((am.n_rows, B))
@@ -351,7 +351,7 @@ def inverse_dynamics_aligned(
         if check is not None:
             with np.errstate(over="ignore", invalid="ignore"):
                 total = float(np.add.reduce(theta, axis=None))
-                total += float(np.add.reduce(ws.rates[:, :, :b], axis=None))
+                total += float(np.add.reduce(ws.rates[:, 0:2, :b], axis=None))
             if not math.isfinite(total):
                 check()
         if not unit:
@@ -378,7 +378,7 @@ def _product(A: Array, X: Array, out: Array) -> None:
 
 
 def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
-    """The recursion on the first b samples of ``ws`` (θ, (θ̈, θ̇) filled in) -> the wrench
+    """The recursion on the first b samples of ``ws`` (θ and rows (θ̈, θ̇) filled in) -> the wrench
     rows F (n_rows, B) (B = b padded to ``LANES`` with θ = θ̇ = θ̈ = 0), in which row
     ``tau_row[i]`` is τᵢ.
 
@@ -388,24 +388,20 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
     ws.rates[..., b:B] = 0.0
     theta, rates = ws.theta[:, :B], ws.rates[..., :B]
     # cos θ, sin θ from t = tan(θ/2), one vectorized transcendental instead of two:
-    # w = 2 / (1 + t²), sin θ = t w, cos θ = 1 − t² w (in place of t and t²)
-    t_half, t_sq = ws.s[:, :B], ws.c[:, :B]
-    np.multiply(theta, 0.5, out=t_half)
-    np.tan(t_half, out=t_half)
-    np.multiply(t_half, t_half, out=t_sq)
-    w = np.add(t_sq, 1.0)
-    np.divide(2.0, w, out=w)
-    s = np.multiply(t_half, w, out=t_half)
-    c = np.multiply(t_sq, w, out=t_sq)
-    np.subtract(1.0, c, out=c)
-    # (θ̇, −θ̇) for the bias term
-    rates_j = ws.rates_j[..., :B]
-    np.copyto(rates_j[:, 0, 0], rates[:, 1])
-    np.negative(rates[:, 1], out=rates_j[:, 1, 0])
-    # (s, −s) for the rotations' J P terms
-    s_j = ws.s_j[..., :B]
-    np.copyto(s_j[:, 0, 0], s)
+    # w = 2 / (1 + t²), sin θ = t w, cos θ = w − 1 (t and w in place in the sin and cos rows)
+    s_j, c = ws.s_j[..., :B], ws.c[:, :B]
+    s = s_j[:, 0, 0]
+    np.multiply(theta, 0.5, out=s)
+    np.tan(s, out=s)
+    np.multiply(s, s, out=c)
+    np.add(c, 1.0, out=c)
+    np.divide(2.0, c, out=c)
+    np.multiply(s, c, out=s)
+    np.subtract(c, 1.0, out=c)
+    # (s, −s) for the rotations' J P terms, (θ̇, −θ̇) for the bias term
     np.negative(s, out=s_j[:, 1, 0])
+    np.negative(rates[:, 1], out=rates[:, 2])
+    rates_j = rates[:, 1:3, None]
     blocks, F, t, r = ws.blocks[..., :B], ws.F[:, :B], ws.t[..., :B], ws.r[..., :B]
     # V̇₀ = (−g, 0) in the block's rows (V₀ = 0)
     base = am.inputs @ Vd0
@@ -433,7 +429,7 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
             np.multiply(P, c[i], out=P)
             np.add(P, r, out=P)
             # + ξ (θ̈, θ̇) on the ω_z rows.
-            np.add(W[:, 4], rates[i], out=W[:, 4])
+            np.add(W[:, 4], rates[i, 0:2], out=W[:, 4])
             # − ad_{e_z θ̇} V = θ̇ (y, −x) on both 3-vectors: (V̇_x, V̇_y) += θ̇ (V_y, −V_x).
             np.multiply(W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], out=t)
             np.add(W[0, 0:4].reshape(2, 2, B), t, out=W[0, 0:4].reshape(2, 2, B))
@@ -443,7 +439,7 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
             np.add(W[:, 1], r[0, :, 0], out=W[:, 1])
             np.subtract(W[:, 3], r[0, :, 1], out=W[:, 3])
             # + ξ (θ̈, θ̇) on the v_z rows.
-            np.add(W[:, 5], rates[i], out=W[:, 5])
+            np.add(W[:, 5], rates[i, 0:2], out=W[:, 5])
             # − ad_{e_z θ̇} V = −θ̇ (e_z × ω, 0): (v̇_x, v̇_y) += θ̇ (ω_y, −ω_x).
             np.multiply(W[1, 2::-2], rates_j[i, :, 0], out=t[0])
             np.add(W[0, 1:4:2], t[0], out=W[0, 1:4:2])
