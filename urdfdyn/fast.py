@@ -11,7 +11,7 @@ Same equations as :func:`urdfdyn.dynamics.joint_forces`, four changes of arrange
    planar rotations are a few vector operations on whole rows.
 3. **Constants folded into matrix products.** A rotation by θ is c·P + s·J P on the xy rows P
    (J: (x, y) → (y, −x), a swap of two row ranges times the rows (s, −s)); the bias
-   wrench −adᵀ_V M V is a constant (6 × 18) matrix times the products ω_k V_j, stacked over
+   wrench −adᵀ_V M V is a constant (6 × 15) matrix times the products ω_k V_j, stacked over
    V̇ so that Fᵢ = [Cᵢ | Mᵢ] [ωV; V̇ᵢ] is one product; the backward step Adᵀ of every child
    is one product per joint. cos θ and sin θ come from
    tan(θ/2) (numpy vectorizes tan, not cos and sin).
@@ -62,16 +62,22 @@ LANES = 8
 kernels here: then a sample's τ does not depend on the batch around it, to the bit (the
 command line's output does not depend on --chunk-rows)."""
 
-# Rows of a joint's forward block Z (30, B), by (twist, standard (v, ω) index, sign):
-#   0..17  products ω_k V_j (``PRODUCTS``), then the 24 rows (products; V̇) are contiguous
-#   18..23 V̇ as (ω_x, v_x, ω_y, v_y, ω_z, v_z): its xy rows P (first four) are the x pair
+# Rows of a joint's forward block Z (27, B), by (twist, standard (v, ω) index, sign):
+#   0..14  products ω_k V_j (``PRODUCTS``), then the 21 rows (products; V̇) are contiguous
+#   15..20 V̇ as (ω_x, v_x, ω_y, v_y, ω_z, v_z): its xy rows P (first four) are the x pair
 #          (ω_x, v_x) and the y pair (ω_y, v_y)
-#   24..29 V, the same rows
+#   21..26 V, the same rows
 # so that every step works on a range of rows (or two, 6 apart).
 V_ROWS = ((3, 1), (0, 1), (4, 1), (1, 1), (5, 1), (2, 1))
-PRODUCTS = tuple((k, j) for k in (0, 2, 4) for j in range(6))
-"""Products V_k V_j (indices into V's rows, k an ω row) that the bias wrench is linear in: the
-products ω ω (three of them twice) and ω v (the products v v drop out: v × (m v) = 0)."""
+PRODUCTS = (
+    *((k, j) for k in (0, 2, 4) for j in (1, 3, 5)),
+    *((0, 0), (2, 2), (4, 4)),
+    *((0, 2), (2, 4), (0, 4)),
+)
+"""Products V_k V_j (indices into V's rows, k an ω row) that the bias wrench is linear in, in
+the block's rows: ω v (9), ω ω (6; the products v v drop out: v × (m v) = 0)."""
+VD_ROW = len(PRODUCTS)
+"""First row of V̇ in a forward block (V follows at ``VD_ROW + 6``)."""
 WRENCH_ROWS = np.array([0, 1, 3, 4, 2, 5])
 """Wrench rows in the backward pass: (f_x, f_y, m_x, m_y, f_z, m_z)."""
 
@@ -84,7 +90,7 @@ class AlignedModel:
     the standard (v, ω) orders), ``revolute`` (n,) bool, ``parent`` (n,) int. The rest are the
     matrices of the chunked recursion in its row orders: ``forward`` (n, 6, 6) = X
     (for V̇ and V alike), ``inputs`` (6, 6) the standard components -> twist rows,
-    ``force`` (n, 6, 24) = [C | M] (bias coefficients of ``PRODUCTS``, inertia),
+    ``force`` (n, 6, 21) = [C | M] (bias coefficients of ``PRODUCTS``, inertia),
     ``backward`` (n arrays (6, 6 + 6 k)) = [I | Xᵀ of the k children], and the
     layout of the wrench rows: ``own_row``, ``slot_row``, ``tau_row`` (n,), ``n_rows``;
     ``buffer`` (n,) the forward block each joint uses, ``n_buffers``."""
@@ -120,7 +126,7 @@ def rotation_taking_z_to(a: Array) -> Array:
 
 
 def _bias_coefficients(M: Array) -> Array:
-    """C (6, 18): −adᵀ_V M V = C [V_k V_j] (``PRODUCTS``), in wrench rows."""
+    """C (6, 15): −adᵀ_V M V = C [V_k V_j] (``PRODUCTS``), in wrench rows."""
     V_index = [k for k, _ in V_ROWS]
 
     def bias(*rows: int) -> Array:
@@ -240,7 +246,7 @@ class _Rows:
         self.rates = np.empty((n, 3, B))
         self.c = np.empty((n, B))
         self.s_j = np.empty((n, 2, 1, B))
-        self.blocks = np.zeros((am.n_buffers, 30, B))
+        self.blocks = np.zeros((am.n_buffers, VD_ROW + 12, B))
         self.F = np.zeros((am.n_rows, B))
         self.t = np.empty((2, 2, B))
         self.r = np.empty((2, 2, 2, B))
@@ -382,7 +388,7 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
     rows F (n_rows, B) (B = b padded to ``LANES`` with θ = θ̇ = θ̈ = 0), in which row
     ``tau_row[i]`` is τᵢ.
 
-    Joint i's forward block Z (30, B) holds the rows listed at ``V_ROWS`` (module top)."""
+    Joint i's forward block Z (27, B) holds the rows listed at ``V_ROWS`` (module top)."""
     n, B = len(am.parent), _padded(b)
     ws.theta[:, b:B] = 0.0
     ws.rates[..., b:B] = 0.0
@@ -414,13 +420,13 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
     for i in range(n):
         p = parent[i]
         Z = blocks[buffer[i]]
-        W = Z[18:30].reshape(2, 6, B)  # (V̇, V) × twist rows
+        W = Z[VD_ROW:].reshape(2, 6, B)  # (V̇, V) × twist rows
         # X (V̇_λ, V_λ), with V₀ = 0.
         if p < 0:
             W[0] = (am.forward[i] @ base)[:, None]
             W[1] = 0.0
         else:
-            _product(am.forward[i], blocks[buffer[p]][18:30].reshape(2, 6, B), W)
+            _product(am.forward[i], blocks[buffer[p]][VD_ROW:].reshape(2, 6, B), W)
         if revolute[i]:
             # Ad_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (y, −x) on the xy rows P of V̇ and V
             # (the x pair and the y pair swapped, times (s, −s)).
@@ -443,10 +449,14 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
             # − ad_{e_z θ̇} V = −θ̇ (e_z × ω, 0): (v̇_x, v̇_y) += θ̇ (ω_y, −ω_x).
             np.multiply(W[1, 2::-2], rates_j[i, :, 0], out=t[0])
             np.add(W[0, 1:4:2], t[0], out=W[0, 1:4:2])
-        # Products ω_k V_j (rows 0..17), then Fᵢ = [Cᵢ | Mᵢ] [ω_k V_j; V̇ᵢ].
-        V = Z[24:30]
-        np.multiply(V[0:5:2, None], V, out=Z[0:18].reshape(3, 6, B))
-        _product(am.force[i], Z[0:24], F[own_row[i] : own_row[i] + 6])
+        # Products ω_k v_j, ω_k ω_k, ω_k ω_(k+1), ω_x ω_z (rows 0..14, ``PRODUCTS``), then
+        # Fᵢ = [Cᵢ | Mᵢ] [ω_k V_j; V̇ᵢ].
+        omega, V = W[1, 0:5:2], W[1]
+        np.multiply(omega[:, None], V[1:6:2], out=Z[0:9].reshape(3, 3, B))
+        np.multiply(omega, omega, out=Z[9:12])
+        np.multiply(omega[0:2], omega[1:3], out=Z[12:14])
+        np.multiply(omega[0], omega[2], out=Z[14])
+        _product(am.force[i], Z[: VD_ROW + 6], F[own_row[i] : own_row[i] + 6])
 
     # Backward recursion: τᵢ = ξᵢᵀ Fᵢ, F_λ += Adᵀ_{H⁻¹} Adᵀ_{exp(ξθ)⁻¹} Fᵢ. The slot of i in λ(i)
     # gets Fᵢ = [I | X̃ᵀ_c ...] (own F; children's slots), then the rotation.
