@@ -13,8 +13,8 @@ Same equations as :func:`urdfdyn.dynamics.joint_forces`, four changes of arrange
    (J: (x, y) → (y, −x), a swap of two row ranges times the rows (s, −s)); the bias
    wrench −adᵀ_V M V is a constant (6 × 15) matrix times the products ω_k V_j, stacked over
    V̇ so that Fᵢ = [Cᵢ | Mᵢ] [ωV; V̇ᵢ] is one product; the backward step Adᵀ of every child
-   is one product per joint. cos θ and sin θ come from
-   tan(θ/2) (numpy vectorizes tan, not cos and sin).
+   is one product per joint. cos θ and sin θ come from tan(θ/2) (numpy vectorizes tan, not
+   cos and sin).
 4. **Chunks.** Samples are processed in chunks of about ``CHUNK`` (N split into equal
    widths, :func:`_chunk_size`) so that the working set stays in cache and memory stays flat
    whatever N is.
@@ -26,7 +26,7 @@ Row orders inside the recursion (``V_ROWS``, ``WRENCH_ROWS``): twists as
 (ωx, vx, ωy, vy, ωz, vz), so that the rows a z-rotation turns are the first four and the ω rows
 are every other one; wrenches as (fx, fy, mx, my, fz, mz), so that the rows a z-rotation turns
 come first and the joint force is row 4 (prismatic) or 5 (revolute). Each step of the
-recursion is then one numpy call on a range of rows (about 15 calls per joint and chunk).
+recursion is then one numpy call on a range of rows (about 17 calls per joint and chunk).
 """
 
 from __future__ import annotations
