@@ -53,8 +53,9 @@ Panda's second finger), that merge is folded into the leaf's constant matrices
 from __future__ import annotations
 
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from functools import partial
 from weakref import WeakKeyDictionary
 
 import numpy as np
@@ -585,7 +586,9 @@ def _keep_working_arrays(
 ) -> None:
     """Keep the working arrays of this call for the next one in the thread (if small)."""
     size = sum(b.base.nbytes for b in blocks.values())
-    size += sum(a.base.nbytes for work in scratch.values() for a in work)
+    size += sum(
+        a.base.nbytes for work in scratch.values() for a in work if isinstance(a, np.ndarray)
+    )
     if size <= WORKING_BYTES:
         if not hasattr(_WORKING, "arrays"):
             _WORKING.arrays = {}
@@ -596,14 +599,15 @@ def joint_mass_matrix(
     K: CrbaModel,
     theta: Array,
     M: Array,
-    scratch: dict[int, tuple[Array, ...]] | None = None,
+    scratch: dict[int, tuple] | None = None,
     upper: bool = True,
 ) -> Array:
     """Fill M (n, n, B) (zero off the tree) with M_θ at the joint positions theta (n, B), by
     the CRBA in the aligned frames (the merged mimic leaves already in their coordinates'
-    rows and columns, their own left out); returns M. ``scratch`` keeps the working arrays between
-    calls (fresh pages cost more than the arithmetic on them); ``upper=False`` leaves the
-    upper triangle alone."""
+    rows and columns, their own left out); returns M. ``scratch`` keeps the working arrays
+    between calls (fresh pages cost more than the arithmetic on them), and with them the
+    recursion's steps bound to their views (slicing costs as much as a short step);
+    ``upper=False`` leaves the upper triangle alone."""
     n, B = theta.shape
     if scratch is None or B not in scratch:
         work = (
@@ -611,13 +615,17 @@ def joint_mass_matrix(
             _rows((K.n_slots, 25), B),
             _rows((2, 14), n * B),
             _rows((n, 3), B),
+            _rows((n,), B),
+            {},
         )
         # The constant rows: z[4] = 1 and Ic[:, 24] = 1 (the parent's own body).
         work[0][4] = 1.0
         work[1][:, 24] = 1.0
         if scratch is not None:
             scratch[B] = work
-    trig_rows, Ic, F_rows, R = work if scratch is None else scratch[B]
+    else:
+        work = scratch[B]
+    trig_rows, Ic, F_rows, R, theta_rows, steps = work
     # trig[:, i] (5, B): z = (cos θ, sin θ, sin² θ, cos θ sin θ, 1) of joint i (the double
     # angle's products are folded into the constant matrices), for the turns below another
     # joint (rows lo..hi−1, contiguous per component); a sliding leaf's z = (d, d², 0, 0, 1).
@@ -643,6 +651,33 @@ def joint_mass_matrix(
         trig[0, K.sliding_leaves] = d
         trig[1, K.sliding_leaves] = d * d
         trig[2:4, K.sliding_leaves] = 0.0
+    # The slides of the joints with children read θ from the working rows.
+    if not np.all(K.revolute | K.leaf):
+        np.copyto(theta_rows, theta)
+    # The recursion's steps, bound once to the views of this M and these working arrays.
+    key = (id(M), upper)
+    if key not in steps or steps[key][0] is not M:
+        steps[key] = (M, _recursion_steps(K, trig, Ic, F_rows, R, theta_rows, M, upper))
+    for step in steps[key][1]:
+        step()
+    return M
+
+
+def _recursion_steps(
+    K: CrbaModel,
+    trig: Array,
+    Ic: Array,
+    F_rows: Array,
+    R: Array,
+    theta: Array,
+    M: Array,
+    upper: bool,
+) -> list[Callable[[], object]]:
+    """The steps of the CRBA from the leaves (see :func:`joint_mass_matrix`), each a numpy
+    call bound to its views of the working arrays: trig (5, n, B), Ic (slots, 25, B),
+    F_rows (2, 14, n B), R (n, 3, B), theta (n, B), M (n, n, B)."""
+    n, B = theta.shape
+    steps: list[Callable[[], object]] = []
     # Ic[i] (25, B): extended rows of the composite inertia: parameters (0..9), turn products
     # (10..23), 1 (24). Parents are written by a child; leaves are their constant body.
     # F[d % 2][:, j] (14, B): Fⱼ = Icⱼ ξⱼ (rows 0..5) in the frame of the joint being processed
@@ -657,41 +692,66 @@ def joint_mass_matrix(
             # A folded mimic leaf is in its coordinate leaf's constants (M_θ[j, j] unused).
             if K.folded[i]:
                 continue
-            M[i, i] = K.leaf_diagonal[i]
+            steps.append(partial(np.copyto, M[i, i], K.leaf_diagonal[i]))
             if p < 0:
                 continue
             # A leaf's Fᵢ in the parent frame and its Ic_λ share, linear in z; the mimic
             # leaves merged into it (computed before it, their index is higher).
             Fp, own, shared = F[1 - K.depth[i] % 2], K.wrench_rows[i], K.inertia_rows[i]
-            np.matmul(K.W_leaf_own[i, own], trig[:, i], out=Fp[own, i])
+            steps.append(partial(np.matmul, K.W_leaf_own[i, own], trig[:, i], out=Fp[own, i]))
             for j, multiplier in K.merged[i]:
                 if not K.folded[j]:
-                    Fp[own, i] += multiplier * Fp[own, j]
+                    steps.append(partial(_add_scaled, Fp[own, i], multiplier, Fp[own, j]))
             if K.first[i]:
-                np.matmul(K.W_leaf_inertia[i, shared], trig[:, i], out=Ic[K.slot[p], shared])
+                steps.append(
+                    partial(
+                        np.matmul,
+                        K.W_leaf_inertia[i, shared],
+                        trig[:, i],
+                        out=Ic[K.slot[p], shared],
+                    )
+                )
             else:
-                Ic[K.slot[p], shared] += K.W_leaf_inertia[i, shared] @ trig[:, i]
+                steps.append(
+                    partial(
+                        _add_product, Ic[K.slot[p], shared], K.W_leaf_inertia[i, shared], trig[:, i]
+                    )
+                )
             continue
         Ici = Ic[K.slot[i]]
-        np.copyto(M[i, i], Ici[IZZ if K.revolute[i] else M_])
+        steps.append(partial(np.copyto, M[i, i], Ici[IZZ if K.revolute[i] else M_]))
         for start, stop in K.carried[i]:
             row = Fd[TZ if K.revolute[i] else FZ, start:stop]
-            M[start:stop, i] = row
+            steps.append(partial(np.copyto, M[start:stop, i], row))
             if upper:
-                M[i, start:stop] = row
+                steps.append(partial(np.copyto, M[i, start:stop], row))
         if p < 0:
             continue
         # Below a root, only the rows ξ_λᵀ of Fᵢ, the F_j and Ic_λ (``own``, ``shared``).
         Fp, own, shared = F[1 - K.depth[i] % 2], K.wrench_rows[i], K.inertia_rows[i]
         # Fᵢ = Icᵢ ξᵢ straight to the parent frame, from the turn products of Icᵢ.
         if K.revolute[i]:
-            np.multiply(Ici[None, 0:4], trig[0:2, i, None, :], out=Ici[10:18].reshape(2, 4, B))
-            np.multiply(Ici[None, 4:7], trig[2:4, i, None, :], out=Ici[18:24].reshape(2, 3, B))
-            np.matmul(K.W_own[i, own], Ici, out=Fp[own, i])
+            steps.append(
+                partial(
+                    np.multiply,
+                    Ici[None, 0:4],
+                    trig[0:2, i, None, :],
+                    out=Ici[10:18].reshape(2, 4, B),
+                )
+            )
+            steps.append(
+                partial(
+                    np.multiply,
+                    Ici[None, 4:7],
+                    trig[2:4, i, None, :],
+                    out=Ici[18:24].reshape(2, 3, B),
+                )
+            )
+            steps.append(partial(np.matmul, K.W_own[i, own], Ici, out=Fp[own, i]))
         else:
-            np.matmul(K.W_own[i, own, :10], Ici[:10], out=Fp[own, i])
-            _translate_inertia(Ici, theta[i])
-            Ici[10:24] = 0.0
+            steps.append(partial(np.matmul, K.W_own[i, own, :10], Ici[:10], out=Fp[own, i]))
+            steps.append(partial(_translate_inertia, Ici, theta[i]))
+            steps.append(partial(np.copyto, Ici[10:24], 0.0))
         # The columns below i to the parent frame: F ← Ad_{H⁻¹}ᵀ Adᵀ_{exp(ξθ)⁻¹} F.
         for start, stop in K.carried[i]:
             Fs = Fd[:, start:stop]
@@ -699,28 +759,47 @@ def joint_mass_matrix(
                 # Into a root's frame, only M_λj = ξ_λᵀ F_j: c (a₀ · F_j) + s (a₁ · F_j) +
                 # a₂ · F_j, the three dot products by one (3, 6) product per column.
                 Rs = R[: stop - start]
-                np.matmul(K.W_root[i], Fs[:6].transpose(1, 0, 2), out=Rs)
-                np.multiply(Rs[:, 0:2], trig[0:2, i], out=Rs[:, 0:2])
-                np.add(Rs[:, 0], Rs[:, 1], out=Rs[:, 0])
-                np.add(Rs[:, 0], Rs[:, 2], out=Fp[own.start, start:stop])
+                steps.append(partial(np.matmul, K.W_root[i], Fs[:6].transpose(1, 0, 2), out=Rs))
+                steps.append(partial(np.multiply, Rs[:, 0:2], trig[0:2, i], out=Rs[:, 0:2]))
+                steps.append(partial(np.add, Rs[:, 0], Rs[:, 1], out=Rs[:, 0]))
+                steps.append(partial(np.add, Rs[:, 0], Rs[:, 2], out=Fp[own.start, start:stop]))
                 continue
             if K.revolute[i]:
                 cs = trig[0:2, i, None, None, :]
-                np.multiply(Fs[None, :4], cs, out=Fs[6:14].reshape(2, 4, stop - start, B))
+                steps.append(
+                    partial(
+                        np.multiply, Fs[None, :4], cs, out=Fs[6:14].reshape(2, 4, stop - start, B)
+                    )
+                )
             else:
-                np.multiply(Fs[:4], theta[i], out=Fs[6:10])
-                Fs[10:14] = 0.0
+                steps.append(partial(np.multiply, Fs[:4], theta[i], out=Fs[6:10]))
+                steps.append(partial(np.copyto, Fs[10:14], 0.0))
             # One (6, 14) @ (14, B) product per column, batched in one call: each stays
             # below OpenBLAS's threading threshold (threads only contend on a loaded machine).
-            np.matmul(
-                K.W_wrench[i], Fs.transpose(1, 0, 2), out=Fp[:6, start:stop].transpose(1, 0, 2)
+            steps.append(
+                partial(
+                    np.matmul,
+                    K.W_wrench[i],
+                    Fs.transpose(1, 0, 2),
+                    out=Fp[:6, start:stop].transpose(1, 0, 2),
+                )
             )
         # Ic_λ (+)= P_i · (joint motion of Icᵢ).
         if K.first[i]:
-            np.matmul(K.W_inertia[i, shared], Ici, out=Ic[K.slot[p], shared])
+            steps.append(partial(np.matmul, K.W_inertia[i, shared], Ici, out=Ic[K.slot[p], shared]))
         else:
-            Ic[K.slot[p], shared] += K.W_inertia[i, shared] @ Ici
-    return M
+            steps.append(partial(_add_product, Ic[K.slot[p], shared], K.W_inertia[i, shared], Ici))
+    return steps
+
+
+def _add_scaled(out: Array, multiplier: float, x: Array) -> None:
+    """out += multiplier x."""
+    out += multiplier * x
+
+
+def _add_product(out: Array, A: Array, x: Array) -> None:
+    """out += A @ x."""
+    out += A @ x
 
 
 def coordinate_mass_matrix(K: CrbaModel, M: Array) -> Array:
