@@ -35,8 +35,9 @@ by the CRBA in the aligned joint frames C'ᵢ, where every joint axis is z:
 3. **Components first, chunks.** Everything is (components, samples) rows over chunks of at
    most ``CHUNK`` samples, the working arrays reused from chunk to chunk (the composite
    inertias share a few blocks, by liveness; all are kept for the next call in the thread,
-   up to ``WORKING_BYTES``); forward dynamics factors the (nq, nq, B) block by a
-   left-looking Cholesky of elementwise operations in the same layout.
+   up to ``WORKING_BYTES``, with the recursion's steps bound to their views once); forward
+   dynamics factors the (nq, nq, B) block by a left-looking Cholesky of elementwise
+   operations in the same layout.
 
 M_ij is a coordinate-free quantity (ξᵢᵀ Ic_j ξⱼ in any common frame), so the result equals
 the root-frame Property 2 to rounding; tests check that on every robot. Coupled mimic joints
@@ -654,11 +655,11 @@ def joint_mass_matrix(
     # The slides of the joints with children read θ from the working rows.
     if not np.all(K.revolute | K.leaf):
         np.copyto(theta_rows, theta)
-    # The recursion's steps, bound once to the views of this M and these working arrays.
-    key = (id(M), upper)
-    if key not in steps or steps[key][0] is not M:
-        steps[key] = (M, _recursion_steps(K, trig, Ic, F_rows, R, theta_rows, M, upper))
-    for step in steps[key][1]:
+    # The recursion's steps, bound once to the views of this M and these working arrays
+    # (one set per ``upper``, rebound when M is another block).
+    if upper not in steps or steps[upper][0] is not M:
+        steps[upper] = (M, _recursion_steps(K, trig, Ic, F_rows, R, theta_rows, M, upper))
+    for step in steps[upper][1]:
         step()
     return M
 
