@@ -350,3 +350,25 @@ def test_working_arrays_kept_between_calls(erd_dir):
     with concurrent.futures.ThreadPoolExecutor(2) as pool:
         for result in [pool.submit(check, *call) for call in calls * 2]:
             result.result()
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_bound_steps_follow_the_block_they_write(model):
+    # One scratch, two blocks and both triangle modes: the steps bound to the views of one
+    # block must not write into the other (they are rebound when the block changes).
+    K = fast_crba.crba_model(model)
+    n, B = model.n_joints, 16
+    theta = np.random.default_rng(5).uniform(-2.0, 2.0, (n, B))
+    scratch: dict = {}
+    first = fast_crba.joint_mass_matrix(K, theta, np.zeros((n, n, B)), scratch).copy()
+    for upper in (False, True, True):
+        block = np.zeros((n, n, B))
+        M = fast_crba.joint_mass_matrix(K, theta, block, scratch, upper=upper)
+        assert M is block, f"{model.name}: joint_mass_matrix returned another block"
+        lower = np.tril(np.ones((n, n), dtype=bool))
+        kept = np.ones((n, n), dtype=bool) if upper else lower
+        assert np.array_equal(M[kept], first[kept]), (
+            f"{model.name}: M_theta (upper={upper}) differs with a new block and kept steps"
+        )
+        if not upper:
+            assert np.all(M[~lower] == 0.0), f"{model.name}: upper triangle written"
