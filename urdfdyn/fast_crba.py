@@ -63,6 +63,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import fast
+from .kinematics import ancestry
 from .model import Model
 
 Array = NDArray[np.float64]
@@ -327,10 +328,7 @@ def crba_model(model: Model) -> CrbaModel:
                 runs.append((j, j + 1))
         carried.append(tuple(runs))
     # (i, j), i > j, on different branches: M_ij = 0.
-    carries = np.eye(n, dtype=bool)  # carries[a, b]: a is b or an ancestor of b
-    for i in range(n):
-        if parent[i] >= 0:
-            carries[:, i] |= carries[:, parent[i]]
+    carries = ancestry(model)  # carries[a, b]: a is b or an ancestor of b
     related = carries | carries.T
     between_lower = np.nonzero(np.tril(~related, -1))
     # ... and those in the rows and columns that mimic joints are merged into.
