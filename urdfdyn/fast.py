@@ -333,11 +333,10 @@ def inverse_dynamics_aligned(
     unit, no_offset = bool(np.all(multiplier == 1.0)), not np.any(offset)
     # τ_q = Sᵀ τ: each coordinate's own joint force (rows), plus multiplier × the force of
     # every joint that mimics it.
-    own = np.array([j.coordinate >= 0 for j in model.joints], dtype=bool)
-    own_rows = am.tau_row[own]
+    own_rows = am.tau_row[model.coordinate_joint_indices]
     mimics = [
-        (int(coordinate[i]), float(model.joint_multiplier[i]), int(am.tau_row[i]))
-        for i in np.flatnonzero(~own)
+        (int(coordinate[j]), multiplier_j, int(am.tau_row[j]))
+        for j, _, multiplier_j in model.coupled_mimics
     ]
     size = _chunk_size(N)
     ws = _rows(am, _padded(size))
