@@ -280,16 +280,9 @@ def mass_matrix_one(model: Model, q: object) -> Array | None:
     if np.count_nonzero(np.isfinite(q)) < sm.nq:  # type: ignore[arg-type]
         return None
     n = sm.n
-    # the bases (cos θ, sin θ, 1, θ) of every joint and its parent, then the poses Pᵢ
-    y = np.concatenate((q, _ONE)).dot(sm.position_map)  # type: ignore[arg-type]
-    turns = y.view(np.complex128)[0 : 4 * (n + 1) : 2]
-    np.exp(turns, out=turns)
-    P = _poses(sm, y)[:n]
-    # body inertias in the root frame, then the composites: a sum over each subtree
-    inertia = P @ sm.inertia @ P.transpose(0, 2, 1)
+    S, inertia = _twists_and_inertias(sm, np.concatenate((q, _ONE)))  # type: ignore[arg-type]
+    # the composites: a sum over each subtree; Fⱼ = Ĩcⱼ S̃ⱼ and U_ij = A_ij S̃ᵢᵀ Fⱼ (i carrying j)
     composite = sm.ancestry.dot(inertia.reshape(n, 36)).reshape(n, 6, 6)
-    # S̃ᵢ, Fⱼ = Ĩcⱼ S̃ⱼ and U_ij = A_ij S̃ᵢᵀ Fⱼ (i carrying j)
-    S = P.reshape(n * 36).take(sm.joint_twist_entries).reshape(n, 6)
     F = (composite @ S.reshape(n, 6, 1)).reshape(n, 6)
     U = sm.ancestry * S.dot(F.T)
     # M_θ = U + Uᵀ − diag(U): the diagonal of U + Uᵀ is 2 U_ii, halved exactly
@@ -323,18 +316,13 @@ def coriolis_matrix_one(model: Model, q: object, qd: object) -> Array | None:
     if np.count_nonzero(np.isfinite(x)) < len(x):
         return None
     n, nq = sm.n, sm.nq
-    y = x[: nq + 1].dot(sm.position_map)
-    turns = y.view(np.complex128)[0 : 4 * (n + 1) : 2]
-    np.exp(turns, out=turns)
-    P = _poses(sm, y)[:n]
-    S = P.reshape(n * 36).take(sm.joint_twist_entries).reshape(n, 6)
+    S, inertia = _twists_and_inertias(sm, x[: nq + 1])
     theta_d = x[nq + 1 :] if sm.coordinate is None else sm.coordinate.dot(x[nq + 1 :])
     # body twists V = Aᵀ (S̃ θ̇), their ad̃ and Ṡⱼ = ad̃_{Vⱼ} S̃ⱼ
     V = sm.descent_joints.dot(S * theta_d.reshape(n, 1))
     ad_V = V.dot(sm.ad_matrix).reshape(n, 6, 6)
     S_d = (ad_V @ S.reshape(n, 6, 1)).reshape(n, 6)
     # per body Ĩ, Ĩ ad̃_V, h = Ĩ V, then their sums over each subtree
-    inertia = P @ sm.inertia @ P.transpose(0, 2, 1)
     body = np.empty((n, 78))
     np.matmul(inertia, ad_V, out=body[:, :36].reshape(n, 6, 6))
     body[:, 36:72] = inertia.reshape(n, 36)
@@ -360,6 +348,19 @@ def coriolis_matrix_one(model: Model, q: object, qd: object) -> Array | None:
     if sm.coordinate is None:
         return C
     return sm.coordinate.T.dot(C).dot(sm.coordinate)
+
+
+def _twists_and_inertias(sm: SmallModel, q_one: Array) -> tuple[Array, Array]:
+    """S̃ (n, 6) the joint twists and Ĩ = P M̃ Pᵀ (n, 6, 6) the body inertias in the root frame
+    (swapped rows), for q_one = (q, 1) (nq + 1,)."""
+    n = sm.n
+    # the bases (cos θ, sin θ, 1, θ) of every joint and its parent, then the poses Pᵢ
+    y = q_one.dot(sm.position_map)
+    turns = y.view(np.complex128)[0 : 4 * (n + 1) : 2]
+    np.exp(turns, out=turns)
+    P = _poses(sm, y)[:n]
+    S = P.reshape(n * 36).take(sm.joint_twist_entries).reshape(n, 6)
+    return S, P @ sm.inertia @ P.transpose(0, 2, 1)
 
 
 def _poses(sm: SmallModel, y: Array) -> Array:
