@@ -9,7 +9,8 @@ joints of the tree.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from functools import partial
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -68,31 +69,25 @@ def inverse_dynamics(
         tau = inverse_dynamics_one(model, q, qd, qdd, Vd0)
         if tau is not None:
             return tau
-    if tool_wrenches is None:
+        # float64 arrays (..., nq) of one shape: the finite check is done chunk by chunk on
+        # the rows the recursion reads (urdfdyn.fast), which calls batch_states' full check
+        # (the error naming the first bad entry) only when a chunk's sum is not finite.
         states = _plain_batch(model, q=q, qd=qd, qdd=qdd)
+        check: Callable[[], object] | None = None
         if states is not None:
-            # float64 arrays (..., nq) of one shape: the finite check is done chunk by chunk on
-            # the rows the recursion reads (urdfdyn.fast), which calls batch_states' full check
-            # (the error naming the first bad entry) only when a chunk's sum is not finite.
-            shape = states[0].shape
-            flat = [a.reshape(math.prod(shape[:-1]), model.nq) for a in states]
-
-            def check(q=q, qd=qd, qdd=qdd) -> None:
-                _checked_states(model, {"q": q, "qd": qd, "qdd": qdd})
-
-            return inverse_dynamics_aligned(model, *flat, Vd0, check=check).reshape(shape)
-    q, qd, qdd = batch_states(model, q=q, qd=qd, qdd=qdd)
-    if tool_wrenches is None:
-        if q.ndim == 1:
-            # a converted one state (lists, other dtypes, array subclasses): the small path
-            tau = inverse_dynamics_one(model, q, qd, qdd, Vd0)
-            if tau is not None:
-                return tau
+            check = partial(_checked_states, model, {"q": q, "qd": qd, "qdd": qdd})
+        else:
+            states = batch_states(model, q=q, qd=qd, qdd=qdd)
+            if states[0].ndim == 1:
+                # a converted one state (lists, other dtypes, array subclasses): the small path
+                tau = inverse_dynamics_one(model, *states, Vd0)
+                if tau is not None:
+                    return tau
         # The same recursion arranged for throughput, chunk by chunk (urdfdyn.fast).
-        shape = q.shape
-        n_samples = math.prod(shape[:-1])
-        flat = [a.reshape(n_samples, model.nq) for a in (q, qd, qdd)]
-        return inverse_dynamics_aligned(model, *flat, Vd0).reshape(shape)
+        shape = states[0].shape
+        flat = [a.reshape(math.prod(shape[:-1]), model.nq) for a in states]
+        return inverse_dynamics_aligned(model, *flat, Vd0, check=check).reshape(shape)
+    q, qd, qdd = batch_states(model, q=q, qd=qd, qdd=qdd)
     tau = joint_forces(
         model,
         model.joint_positions(q),
