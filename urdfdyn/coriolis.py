@@ -98,37 +98,30 @@ chunks (measured: Talos reduced, n = 32, is fastest near 220 samples: 10 MiB).""
 @dataclass(frozen=True)
 class CoriolisConstants:
     """Per-joint constants in the aligned joint frames C'ᵢ (Cᵢ turned so that the axis is z):
-    ``R_home`` (n, 3, 3), ``p_home`` (n, 3) the pose of C'ᵢ in C'_λ(i) at θ = 0 (``home``
-    (n, 4, 3): R_homeᵀ over p_home); ``inertia_moment`` (n, 4, 3):
-    inertia_com − ½ tr(inertia_com) I over moment; ``mass`` (n,), ``moment`` (n, 3) first
-    moment m r, ``inertia_com`` (n, 3, 3) rotational inertia about the centre of mass in the
-    axes of C'ᵢ, ``inverse_mass`` (n,) (0 for a massless
-    body); ``revolute`` (n,), ``prismatic`` the indices of the prismatic joints, ``turning``
-    one past the last revolute joint (the joints from it on have w = 0), ``subtree`` (n, n):
-    1 where the row's joint carries the column's (itself included), ``carried_by`` its
-    transpose, ``rates`` the span
-    (first, one past the last) of the joints with a parent (Ṡᵢ = 0 on the others),
-    ``carriers`` that of the joints that carry another joint (wᵢ read in the pairs C_ji),
-    ``carried`` the first joint with a parent (Pⱼ, Gⱼ from it on),
-    ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,); ``lower_runs`` the entries
-    (i, j) of an n × n matrix where j strictly carries i
-    (:func:`~urdfdyn.kinematics.ancestry`), ``unrelated_runs`` those where neither carries
-    the other, as runs (row, first column, one past the last) along the rows;
-    ``primary`` (nq,) the joint of each coordinate (``primary_first``: 0..nq−1),
-    ``mimic`` (joint, its coordinate's joint, multiplier) of every coupled mimic joint;
-    ``leaf_mimic``: every mimic joint a leaf beside its coordinate's joint (a leaf too), the
-    coordinates' joints first with multiplier 1, so the pairs are taken on the merged joints
-    ``merged_joints`` (``merged_span``: the span of them and their mimic joints) with the
-    runs ``merged_lower_runs``, ``merged_unrelated_runs`` of an nq × nq matrix;
-    θ = K q + ``offset`` (n,) (None if zero) with K the ``coordinate_matrix`` (n, nq)."""
+    ``home`` (n, 4, 3) the pose (R, p) of C'ᵢ in C'_λ(i) at θ = 0, as Rᵀ over p;
+    ``inertia_moment`` (n, 4, 3): J_com − ½ tr(J_com) I over the first moment m r, with J_com
+    the rotational inertia about the centre of mass in the axes of C'ᵢ; ``mass`` (n,),
+    ``inverse_mass`` (n,) (0 for a massless body); ``revolute`` (n,), ``prismatic`` the indices
+    of the prismatic joints, ``turning`` one past the last revolute joint (the joints from it on
+    have w = 0), ``subtree`` (n, n): 1 where the row's joint carries the column's (itself
+    included), ``carried_by`` its transpose, ``rates`` the span (first, one past the last) of
+    the joints with a parent (Ṡᵢ = 0 on the others), ``carriers`` that of the joints that carry
+    another joint (wᵢ read in the pairs C_ji), ``carried`` the first joint with a parent (Pⱼ, Gⱼ
+    from it on), ``composite_mass`` (n,) the mass of each subtree, ``parent`` (n,);
+    ``lower_runs`` the entries (i, j) of an n × n matrix where j strictly carries i
+    (:func:`~urdfdyn.kinematics.ancestry`), ``unrelated_runs`` those where neither carries the
+    other, as runs (row, first column, one past the last) along the rows; ``primary`` (nq,) the
+    joint of each coordinate (``primary_first``: 0..nq−1), ``mimic`` (joint, its coordinate's
+    joint, multiplier) of every coupled mimic joint; ``leaf_mimic``: every mimic joint a leaf
+    beside its coordinate's joint (a leaf too), the coordinates' joints first with multiplier 1,
+    so the pairs are taken on the merged joints ``merged_joints`` (``merged_span``: the span of
+    them and their mimic joints) with the runs ``merged_lower_runs``, ``merged_unrelated_runs``
+    of an nq × nq matrix; θ = K q + ``offset`` (n,) (None if zero) with K the
+    ``coordinate_matrix`` (n, nq)."""
 
-    R_home: Array
-    p_home: Array
     home: Array
     inertia_moment: Array
     mass: Array
-    moment: Array
-    inertia_com: Array
     inverse_mass: Array
     revolute: NDArray[np.bool_]
     prismatic: NDArray[np.int64]
@@ -220,13 +213,9 @@ def constants(model: Model) -> CoriolisConstants:
     )
     carries_q = carries[: model.nq, : model.nq]
     result = CoriolisConstants(
-        R_home,
-        p_home,
         np.concatenate([np.swapaxes(R_home, 1, 2), p_home[:, None, :]], axis=1),
         np.concatenate([inertia_shifted, moment[:, None, :]], axis=1),
         mass,
-        moment,
-        inertia,
         inverse_mass,
         revolute,
         np.flatnonzero(~revolute),
