@@ -214,8 +214,15 @@ def throughput(table: Table, cfg: dict, robots: dict[str, Robot]) -> None:
             for a in Ql:
                 crba(pm, pd, a)
 
-        t = interleaved({"ud": ud_m, "loop": loop_m}, reps)
-        table.add("mass matrix", rob.name, n, t["ud"], t["loop"], "pin.crba loop", 1.5)
+        # The floor of any code that returns M: a fresh (N, nq, nq) float64 array, each
+        # entry written once (Pinocchio's loop keeps only the last sample's M).
+        def result_m(shape=(n, rob.model.nq, rob.model.nq)):
+            np.empty(shape).fill(1.0)
+
+        t = interleaved({"ud": ud_m, "loop": loop_m, "result": result_m}, reps)
+        row = table.add("mass matrix", rob.name, n, t["ud"], t["loop"], "pin.crba loop", 1.5)
+        row["result_only_us"] = med(t["result"]) / n * 1e6
+        print(f"    writing a fresh (N, nq, nq) result alone: {row['result_only_us']:.2f} us")
 
     # Coriolis matrix, Panda: N = 1e3 if urdfdyn's is slow (> 100 µs per sample on a probe)
     (q, qd, _), _ = panda.states(200)
@@ -616,6 +623,20 @@ def markdown(res: dict) -> str:
     mem = res["memory"]
     mb = 1024**2
     lines += [""] + [f"[{i + 1}] {n}" for i, n in enumerate(notes)]
+    floors = [r for r in res["rows"] if "result_only_us" in r]
+    if floors:
+        lines += [
+            "",
+            "The mass matrix rows return a fresh (N, nq, nq) float64 array; Pinocchio's loop "
+            "keeps only the last sample's M. Allocating such an array and writing each entry "
+            "once, timed in the same repetitions, costs alone (µs/sample): "
+            + "; ".join(
+                f"{r['robot']} {r['result_only_us']:.2f} (budget for the target: "
+                f"{r['pinocchio_us'] / r['target']:.2f})"
+                for r in floors
+            )
+            + ".",
+        ]
     lines += [
         "",
         "## Memory",
