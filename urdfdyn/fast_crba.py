@@ -84,6 +84,15 @@ _PAD = 8
 """Extra samples per row of the chunk buffers: a row length that is not a power of two keeps
 the transposed copy to (B, nq, nq) from hitting one cache set."""
 
+_BUFSIZE = 256
+"""The ufunc buffer size (elements) while the recursion runs. The rows of the chunk buffers are
+padded and most steps read a block of them, so numpy's iterator cannot fuse them into one
+inner loop; with its default buffer (8192) NumPy ≥ 2.3 then copies the operands through the
+buffer to make longer inner loops (numpy/numpy#27883), which made the elementwise steps about
+twice as slow per element as on the rows themselves (Panda: 0.64 vs 0.50 µs per sample for the
+recursion, Talos: 2.73 vs 2.22). A buffer no longer than a row (B ≥ 256 but in the last chunk)
+leaves nothing to gain from copying; the arithmetic is the same, elementwise and exact."""
+
 # Rows of the 10 inertia parameters. The pairs (HX, HY) and (IXZ, IYZ) turn like vectors
 # under Rz, (IXX, IYY, IXY) with the double angle; M_, HZ, IZZ stay.
 HX, HY, IXZ, IYZ, IXX, IYY, IXY, M_, HZ, IZZ = range(10)
@@ -607,6 +616,22 @@ def joint_mass_matrix(
     between calls (fresh pages cost more than the arithmetic on them), and with them the
     recursion's steps bound to their views (slicing costs as much as a short step);
     ``upper=False`` leaves the upper triangle alone."""
+    # Its ufuncs run with a small iterator buffer (restored after): see _BUFSIZE.
+    bufsize = np.setbufsize(_BUFSIZE)
+    try:
+        return _joint_mass_matrix(K, theta, M, scratch, upper)
+    finally:
+        np.setbufsize(bufsize)
+
+
+def _joint_mass_matrix(
+    K: CrbaModel,
+    theta: Array,
+    M: Array,
+    scratch: dict[int, tuple] | None,
+    upper: bool,
+) -> Array:
+    """The body of :func:`joint_mass_matrix`."""
     n, B = theta.shape
     if scratch is None or B not in scratch:
         work = (
