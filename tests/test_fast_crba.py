@@ -372,3 +372,28 @@ def test_bound_steps_follow_the_block_they_write(model):
         )
         if not upper:
             assert np.all(M[~lower] == 0.0), f"{model.name}: upper triangle written"
+
+
+def test_ufunc_buffer_is_restored_and_does_not_change_results(erd_dir, monkeypatch):
+    # The recursion and the Cholesky solve run with a small ufunc buffer: the caller's comes
+    # back (also after a refused singular M, and between chunks), and the results are those
+    # of numpy's default buffer, bit for bit.
+    model = _model(erd_dir, "talos_data/robots/talos_reduced.urdf")
+    romeo = _model(erd_dir, "romeo_description/urdf/romeo.urdf")
+    q, qd, tau = random_states(model, 1100, seed=8)
+    previous = np.setbufsize(4096)
+    try:
+        M = urdfdyn.mass_matrix(model, q)
+        qdd = urdfdyn.forward_dynamics(model, q, qd, tau)
+        assert np.getbufsize() == 4096, f"ufunc buffer left at {np.getbufsize()}"
+        with pytest.raises(urdfdyn.SingularMassMatrixError):
+            urdfdyn.forward_dynamics(romeo, *random_states(romeo, 3, seed=7))
+        assert np.getbufsize() == 4096, f"ufunc buffer left at {np.getbufsize()} after an error"
+        for _ in fast_crba._mass_matrix_chunks(model, q):
+            assert np.getbufsize() == 4096, "ufunc buffer changed while iterating the chunks"
+    finally:
+        np.setbufsize(previous)
+    monkeypatch.setattr(fast_crba, "_BUFSIZE", 8192)
+    np.testing.assert_array_equal(urdfdyn.mass_matrix(model, q), M, "mass matrix")
+    qdd_default = urdfdyn.forward_dynamics(model, q, qd, tau)
+    np.testing.assert_array_equal(qdd_default, qdd, "forward dynamics")

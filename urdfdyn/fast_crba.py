@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
 from weakref import WeakKeyDictionary
@@ -85,13 +86,14 @@ _PAD = 8
 the transposed copy to (B, nq, nq) from hitting one cache set."""
 
 _BUFSIZE = 256
-"""The ufunc buffer size (elements) while the recursion runs. The rows of the chunk buffers are
-padded and most steps read a block of them, so numpy's iterator cannot fuse them into one
-inner loop; with its default buffer (8192) NumPy ≥ 2.3 then copies the operands through the
-buffer to make longer inner loops (numpy/numpy#27883), which made the elementwise steps about
-twice as slow per element as on the rows themselves (Panda: 0.64 vs 0.50 µs per sample for the
-recursion, Talos: 2.73 vs 2.22). A buffer no longer than a row (B ≥ 256 but in the last chunk)
-leaves nothing to gain from copying; the arithmetic is the same, elementwise and exact."""
+"""The ufunc buffer size (elements) while the recursion and the Cholesky solve run. The rows
+of the chunk buffers are padded and most steps read a block of them, so numpy's iterator
+cannot fuse them into one inner loop; with its default buffer (8192) NumPy ≥ 2.3 then copies
+the operands through the buffer to make longer inner loops (numpy/numpy#27883), which made
+the elementwise steps about twice as slow per element as on the rows themselves (N = 1e4, µs
+per sample: the Panda's recursion 0.64 → 0.50, Talos's 2.73 → 2.22; with the Cholesky solve
+0.98 → 0.87 and 6.97 → 6.09). A buffer no longer than a row (B ≥ 256 but in the last chunk)
+leaves nothing to gain from copying; the arithmetic is the same (results bit-identical)."""
 
 # Rows of the 10 inertia parameters. The pairs (HX, HY) and (IXZ, IYZ) turn like vectors
 # under Rz, (IXX, IYY, IXY) with the double angle; M_, HZ, IZZ stay.
@@ -616,12 +618,8 @@ def joint_mass_matrix(
     between calls (fresh pages cost more than the arithmetic on them), and with them the
     recursion's steps bound to their views (slicing costs as much as a short step);
     ``upper=False`` leaves the upper triangle alone."""
-    # Its ufuncs run with a small iterator buffer (restored after): see _BUFSIZE.
-    bufsize = np.setbufsize(_BUFSIZE)
-    try:
+    with _small_ufunc_buffer():
         return _joint_mass_matrix(K, theta, M, scratch, upper)
-    finally:
-        np.setbufsize(bufsize)
 
 
 def _joint_mass_matrix(
@@ -851,7 +849,7 @@ def cholesky_solve_rows(A: Array, b: Array) -> tuple[Array, NDArray[np.bool_]]:
     L_ij = (A_ij − Σ_k L_ik L_jk) / L_jj for i > j (k < j)."""
     n, B = b.shape
     inv_diag = np.ones((n, B))
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"), _small_ufunc_buffer():
         for j in range(n):
             # Column j (on and below the diagonal) less the columns before it.
             if j:
@@ -872,6 +870,16 @@ def cholesky_solve_rows(A: Array, b: Array) -> tuple[Array, NDArray[np.bool_]]:
             x[j] *= inv_diag[j]
             x[:j] -= A[j, :j] * x[j]
     return x, definite
+
+
+@contextmanager
+def _small_ufunc_buffer() -> Iterator[None]:
+    """numpy's ufunc buffer at _BUFSIZE elements inside the block, restored after."""
+    previous = np.setbufsize(_BUFSIZE)
+    try:
+        yield
+    finally:
+        np.setbufsize(previous)
 
 
 def _chunk_size(n: int) -> int:
