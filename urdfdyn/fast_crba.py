@@ -86,14 +86,15 @@ _PAD = 8
 the transposed copy to (B, nq, nq) from hitting one cache set."""
 
 _BUFSIZE = 256
-"""The ufunc buffer size (elements) while the recursion and the Cholesky solve run. The rows
-of the chunk buffers are padded and most steps read a block of them, so numpy's iterator
-cannot fuse them into one inner loop; with its default buffer (8192) NumPy ≥ 2.3 then copies
-the operands through the buffer to make longer inner loops (numpy/numpy#27883), which made
-the elementwise steps about twice as slow per element as on the rows themselves (N = 1e4, µs
-per sample: the Panda's recursion 0.64 → 0.50, Talos's 2.73 → 2.22; with the Cholesky solve
-0.98 → 0.87 and 6.97 → 6.09). A buffer no longer than a row (B ≥ 256 but in the last chunk)
-leaves nothing to gain from copying; the arithmetic is the same (results bit-identical)."""
+"""The ufunc buffer size (elements) while the recursion, the mimic merges and the Cholesky
+solve run. The rows of the chunk buffers are padded and most steps read a block of them, so
+numpy's iterator cannot fuse them into one inner loop; with its default buffer (8192)
+NumPy ≥ 2.3 then copies the operands through the buffer to make longer inner loops
+(numpy/numpy#27883), which made the elementwise steps about twice as slow per element as on
+the rows themselves (N = 1e4, µs per sample: the Panda's recursion 0.64 → 0.50, Talos's
+2.73 → 2.22; with the Cholesky solve 0.98 → 0.87 and 6.97 → 6.09). A buffer no longer than a
+row (B ≥ 256 but in the last chunk) leaves nothing to gain from copying; the arithmetic is the
+same (results bit-identical)."""
 
 # Rows of the 10 inertia parameters. The pairs (HX, HY) and (IXZ, IYZ) turn like vectors
 # under Rz, (IXX, IYY, IXY) with the double angle; M_, HZ, IZZ stay.
@@ -832,10 +833,11 @@ def coordinate_mass_matrix(K: CrbaModel, M: Array) -> Array:
     nq = len(K.primary)
     if not K.mimic:
         return M if M.shape[0] == nq else M[:nq, :nq]
-    for j, a, multiplier in K.mimic:
-        M[a] += multiplier * M[j]
-    for j, a, multiplier in K.mimic:
-        M[:, a] += multiplier * M[:, j]
+    with _small_ufunc_buffer():
+        for j, a, multiplier in K.mimic:
+            M[a] += multiplier * M[j]
+        for j, a, multiplier in K.mimic:
+            M[:, a] += multiplier * M[:, j]
     if np.array_equal(K.primary, np.arange(nq)):
         return M[:nq, :nq]
     return M[np.ix_(K.primary, K.primary)]
