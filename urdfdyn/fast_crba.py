@@ -721,25 +721,13 @@ def _recursion_steps(
             # A leaf's Fᵢ in the parent frame and its Ic_λ share, linear in z; the mimic
             # leaves merged into it (computed before it, their index is higher).
             Fp, own, shared = F[1 - K.depth[i] % 2], K.wrench_rows[i], K.inertia_rows[i]
-            steps.append(partial(np.matmul, K.W_leaf_own[i, own], trig[:, i], out=Fp[own, i]))
+            steps.append(_product(K.W_leaf_own[i, own], trig[:, i], Fp[own, i]))
             for j, multiplier in K.merged[i]:
                 if not K.folded[j]:
                     steps.append(partial(_add_scaled, Fp[own, i], multiplier, Fp[own, j]))
-            if K.first[i]:
-                steps.append(
-                    partial(
-                        np.matmul,
-                        K.W_leaf_inertia[i, shared],
-                        trig[:, i],
-                        out=Ic[K.slot[p], shared],
-                    )
-                )
-            else:
-                steps.append(
-                    partial(
-                        _add_product, Ic[K.slot[p], shared], K.W_leaf_inertia[i, shared], trig[:, i]
-                    )
-                )
+            steps.append(
+                _product(K.W_leaf_inertia[i, shared], trig[:, i], Ic[K.slot[p], shared], K.first[i])
+            )
             continue
         Ici = Ic[K.slot[i]]
         steps.append(partial(np.copyto, M[i, i], Ici[IZZ if K.revolute[i] else M_]))
@@ -770,9 +758,9 @@ def _recursion_steps(
                     out=Ici[18:24].reshape(2, 3, B),
                 )
             )
-            steps.append(partial(np.matmul, K.W_own[i, own], Ici, out=Fp[own, i]))
+            steps.append(_product(K.W_own[i, own], Ici, Fp[own, i]))
         else:
-            steps.append(partial(np.matmul, K.W_own[i, own, :10], Ici[:10], out=Fp[own, i]))
+            steps.append(_product(K.W_own[i, own, :10], Ici[:10], Fp[own, i]))
             steps.append(partial(_translate_inertia, Ici, theta[i]))
             steps.append(partial(np.copyto, Ici[10:24], 0.0))
         # The columns below i to the parent frame: F ← Ad_{H⁻¹}ᵀ Adᵀ_{exp(ξθ)⁻¹} F.
@@ -782,7 +770,7 @@ def _recursion_steps(
                 # Into a root's frame, only M_λj = ξ_λᵀ F_j: c (a₀ · F_j) + s (a₁ · F_j) +
                 # a₂ · F_j, the three dot products by one (3, 6) product per column.
                 Rs = R[: stop - start]
-                steps.append(partial(np.matmul, K.W_root[i], Fs[:6].transpose(1, 0, 2), out=Rs))
+                steps.append(_product(K.W_root[i], Fs[:6].transpose(1, 0, 2), Rs))
                 steps.append(partial(np.multiply, Rs[:, 0:2], trig[0:2, i], out=Rs[:, 0:2]))
                 steps.append(partial(np.add, Rs[:, 0], Rs[:, 1], out=Rs[:, 0]))
                 steps.append(partial(np.add, Rs[:, 0], Rs[:, 2], out=Fp[own.start, start:stop]))
@@ -800,19 +788,26 @@ def _recursion_steps(
             # One (6, 14) @ (14, B) product per column, batched in one call: each stays
             # below OpenBLAS's threading threshold (threads only contend on a loaded machine).
             steps.append(
-                partial(
-                    np.matmul,
-                    K.W_wrench[i],
-                    Fs.transpose(1, 0, 2),
-                    out=Fp[:6, start:stop].transpose(1, 0, 2),
+                _product(
+                    K.W_wrench[i], Fs.transpose(1, 0, 2), Fp[:6, start:stop].transpose(1, 0, 2)
                 )
             )
         # Ic_λ (+)= P_i · (joint motion of Icᵢ).
-        if K.first[i]:
-            steps.append(partial(np.matmul, K.W_inertia[i, shared], Ici, out=Ic[K.slot[p], shared]))
-        else:
-            steps.append(partial(_add_product, Ic[K.slot[p], shared], K.W_inertia[i, shared], Ici))
+        steps.append(_product(K.W_inertia[i, shared], Ici, Ic[K.slot[p], shared], K.first[i]))
     return steps
+
+
+def _product(W: Array, X: Array, out: Array, first: bool = True) -> Callable[[], object]:
+    """The step out = W @ X (or out += W @ X when not ``first``) for a constant W (m, k) and
+    X (..., k, B), without the columns of W that are 0 before its first nonzero column and
+    after its last (and X's rows there): a turn's products replace the rows it turns
+    (Panda: the matrix products' multiply-adds −30 %)."""
+    used = np.flatnonzero(np.any(W != 0.0, axis=0))
+    used_rows = slice(int(used[0]), int(used[-1]) + 1) if len(used) else slice(0, 1)
+    W_used, X_used = W[:, used_rows].copy(), X[..., used_rows, :]
+    if first:
+        return partial(np.matmul, W_used, X_used, out=out)
+    return partial(_add_product, out, W_used, X_used)
 
 
 def _add_scaled(out: Array, multiplier: float, x: Array) -> None:
