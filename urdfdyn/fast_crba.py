@@ -203,7 +203,9 @@ class CrbaModel:
     else θ = ``coordinate`` q + ``offset`` ((n, nq), (n, 1) or None); ``sliding_leaves``:
     the prismatic leaves (not folded); ``between_lower``,
     ``between_merged``: (rows, columns) between branches, in the lower triangle, in the rows
-    and columns that mimic joints merge into."""
+    and columns that mimic joints merge into; ``nonzero_blocks``: rectangles (r0, r1, c0, c1)
+    of M_q (rows r0..r1−1, columns c0..c1−1) that cover every entry not 0 by the tree (M_q =
+    Sᵀ M_θ S is 0 where no coupled joints of the two coordinates are on one branch)."""
 
     inertia: Array
     W_inertia: Array
@@ -236,6 +238,7 @@ class CrbaModel:
     turned: tuple[int, int]
     between_lower: tuple[NDArray[np.int64], NDArray[np.int64]]
     between_merged: tuple[NDArray[np.int64], NDArray[np.int64]]
+    nonzero_blocks: tuple[tuple[int, int, int, int], ...]
 
 
 _CRBA: WeakKeyDictionary[Model, CrbaModel] = WeakKeyDictionary()
@@ -348,6 +351,22 @@ def crba_model(model: Model) -> CrbaModel:
     for _, a, _ in mimic:
         merged[a] = merged[:, a] = True
     between_merged = np.nonzero(merged & ~related)
+    # The entries of M_q on the tree, covered by rectangles: runs of rows with the same runs
+    # of such columns.
+    S = np.abs(model.coordinate_matrix)
+    on_tree = (S.T @ related.astype(float) @ S) > 0.0
+    nonzero_blocks: list[tuple[int, int, int, int]] = []
+    r0 = 0
+    while r0 < model.nq:
+        r1 = r0 + 1
+        while r1 < model.nq and np.array_equal(on_tree[r1], on_tree[r0]):
+            r1 += 1
+        columns = np.flatnonzero(on_tree[r0])
+        breaks = np.flatnonzero(np.diff(columns) > 1)
+        starts, stops = columns[np.r_[0, breaks + 1]], columns[np.r_[breaks, -1]] + 1
+        for c0, c1 in zip(starts, stops, strict=True):
+            nonzero_blocks.append((r0, r1, int(c0), int(c1)))
+        r0 = r1
     W_own = np.zeros((n, 6, 25))
     W_own[revolute] = W_wrench[revolute] @ _F_TURN_EXTENDED
     W_own[~revolute, :, :10] = XT[~revolute] @ _F_SLIDE
@@ -439,6 +458,7 @@ def crba_model(model: Model) -> CrbaModel:
         mimic=mimic,
         between_lower=between_lower,
         between_merged=between_merged,
+        nonzero_blocks=tuple(nonzero_blocks),
         coordinate=model.coordinate_matrix.copy(),
         offset=model.joint_offset[:, None].copy() if np.any(model.joint_offset) else None,
         sliding_leaves=np.flatnonzero(leaf & ~revolute & ~folded),
@@ -487,10 +507,14 @@ def _mimic_z_map(model: Model, j: int, a: int, revolute: bool) -> Array | None:
 def mass_matrix_aligned(model: Model, q: Array) -> Array:
     """M(q) (N, nq, nq) for q (N, nq), chunk by chunk."""
     N, nq = q.shape
-    out = np.empty((N, nq, nq))
+    # Only the entries on the tree are copied (Talos: 27 %) into zeros from fresh pages.
+    blocks = crba_model(model).nonzero_blocks
+    out = np.empty((N, nq, nq)) if blocks == ((0, nq, 0, nq),) else np.zeros((N, nq, nq))
     for rows, M in _mass_matrix_chunks(model, q):
-        # (nq, nq, B) component rows -> (B, nq, nq) samples.
-        out[rows] = M[..., : rows.stop - rows.start].transpose(2, 0, 1)
+        # (nq, nq, B) component rows -> (B, nq, nq) samples, block by block.
+        B = rows.stop - rows.start
+        for r0, r1, c0, c1 in blocks:
+            out[rows, r0:r1, c0:c1] = M[r0:r1, c0:c1, :B].transpose(2, 0, 1)
     return out
 
 
