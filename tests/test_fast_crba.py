@@ -397,3 +397,18 @@ def test_ufunc_buffer_is_restored_and_does_not_change_results(erd_dir, monkeypat
     np.testing.assert_array_equal(urdfdyn.mass_matrix(model, q), M, "mass matrix")
     qdd_default = urdfdyn.forward_dynamics(model, q, qd, tau)
     np.testing.assert_array_equal(qdd_default, qdd, "forward dynamics")
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_nonzero_blocks_cover_the_mass_matrix(model):
+    # mass_matrix copies only these rectangles of M_q: disjoint, and every entry that the
+    # reference makes nonzero is in one.
+    K = fast_crba.crba_model(model)
+    covered = np.zeros((model.nq, model.nq), dtype=int)
+    for r0, r1, c0, c1 in K.nonzero_blocks:
+        covered[r0:r1, c0:c1] += 1
+    assert covered.max(initial=0) <= 1, f"{model.name}: nonzero blocks overlap"
+    q, _, _ = random_states(model, 4, seed=9)
+    M = lagrangian._mass_matrix_property2(model, q)
+    outside = np.abs(M[:, covered == 0]).max(initial=0.0)
+    assert outside == 0.0, f"{model.name}: mass matrix entry {outside:.2e} outside the blocks"
