@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
 from weakref import WeakKeyDictionary
@@ -83,6 +84,17 @@ _WIDTH = 8
 _PAD = 8
 """Extra samples per row of the chunk buffers: a row length that is not a power of two keeps
 the transposed copy to (B, nq, nq) from hitting one cache set."""
+
+_BUFSIZE = 256
+"""The ufunc buffer size (elements) while the recursion, the mimic merges and the Cholesky
+solve run. The rows of the chunk buffers are padded and most steps read a block of them, so
+numpy's iterator cannot fuse them into one inner loop; with its default buffer (8192)
+NumPy ≥ 2.3 then copies the operands through the buffer to make longer inner loops
+(numpy/numpy#27883), which made the elementwise steps about twice as slow per element as on
+the rows themselves (N = 1e4, µs per sample: the Panda's recursion 0.64 → 0.50, Talos's
+2.73 → 2.22; with the Cholesky solve 0.98 → 0.87 and 6.97 → 6.09). A buffer no longer than a
+row (B ≥ 256 but in the last chunk) leaves nothing to gain from copying; the arithmetic is the
+same (results bit-identical)."""
 
 # Rows of the 10 inertia parameters. The pairs (HX, HY) and (IXZ, IYZ) turn like vectors
 # under Rz, (IXX, IYY, IXY) with the double angle; M_, HZ, IZZ stay.
@@ -191,7 +203,9 @@ class CrbaModel:
     else θ = ``coordinate`` q + ``offset`` ((n, nq), (n, 1) or None); ``sliding_leaves``:
     the prismatic leaves (not folded); ``between_lower``,
     ``between_merged``: (rows, columns) between branches, in the lower triangle, in the rows
-    and columns that mimic joints merge into."""
+    and columns that mimic joints merge into; ``nonzero_blocks``: rectangles (r0, r1, c0, c1)
+    of M_q (rows r0..r1−1, columns c0..c1−1) that cover every entry not 0 by the tree (M_q =
+    Sᵀ M_θ S is 0 where no coupled joints of the two coordinates are on one branch)."""
 
     inertia: Array
     W_inertia: Array
@@ -224,6 +238,7 @@ class CrbaModel:
     turned: tuple[int, int]
     between_lower: tuple[NDArray[np.int64], NDArray[np.int64]]
     between_merged: tuple[NDArray[np.int64], NDArray[np.int64]]
+    nonzero_blocks: tuple[tuple[int, int, int, int], ...]
 
 
 _CRBA: WeakKeyDictionary[Model, CrbaModel] = WeakKeyDictionary()
@@ -336,6 +351,22 @@ def crba_model(model: Model) -> CrbaModel:
     for _, a, _ in mimic:
         merged[a] = merged[:, a] = True
     between_merged = np.nonzero(merged & ~related)
+    # The entries of M_q on the tree, covered by rectangles: runs of rows with the same runs
+    # of such columns.
+    S = np.abs(model.coordinate_matrix)
+    on_tree = (S.T @ related.astype(float) @ S) > 0.0
+    nonzero_blocks: list[tuple[int, int, int, int]] = []
+    r0 = 0
+    while r0 < model.nq:
+        r1 = r0 + 1
+        while r1 < model.nq and np.array_equal(on_tree[r1], on_tree[r0]):
+            r1 += 1
+        columns = np.flatnonzero(on_tree[r0])
+        breaks = np.flatnonzero(np.diff(columns) > 1)
+        starts, stops = columns[np.r_[0, breaks + 1]], columns[np.r_[breaks, -1]] + 1
+        for c0, c1 in zip(starts, stops, strict=True):
+            nonzero_blocks.append((r0, r1, int(c0), int(c1)))
+        r0 = r1
     W_own = np.zeros((n, 6, 25))
     W_own[revolute] = W_wrench[revolute] @ _F_TURN_EXTENDED
     W_own[~revolute, :, :10] = XT[~revolute] @ _F_SLIDE
@@ -427,6 +458,7 @@ def crba_model(model: Model) -> CrbaModel:
         mimic=mimic,
         between_lower=between_lower,
         between_merged=between_merged,
+        nonzero_blocks=tuple(nonzero_blocks),
         coordinate=model.coordinate_matrix.copy(),
         offset=model.joint_offset[:, None].copy() if np.any(model.joint_offset) else None,
         sliding_leaves=np.flatnonzero(leaf & ~revolute & ~folded),
@@ -475,10 +507,14 @@ def _mimic_z_map(model: Model, j: int, a: int, revolute: bool) -> Array | None:
 def mass_matrix_aligned(model: Model, q: Array) -> Array:
     """M(q) (N, nq, nq) for q (N, nq), chunk by chunk."""
     N, nq = q.shape
-    out = np.empty((N, nq, nq))
+    # Only the entries on the tree are copied (Talos: 27 %) into zeros from fresh pages.
+    blocks = crba_model(model).nonzero_blocks
+    out = np.empty((N, nq, nq)) if blocks == ((0, nq, 0, nq),) else np.zeros((N, nq, nq))
     for rows, M in _mass_matrix_chunks(model, q):
-        # (nq, nq, B) component rows -> (B, nq, nq) samples.
-        out[rows] = M[..., : rows.stop - rows.start].transpose(2, 0, 1)
+        # (nq, nq, B) component rows -> (B, nq, nq) samples, block by block.
+        B = rows.stop - rows.start
+        for r0, r1, c0, c1 in blocks:
+            out[rows, r0:r1, c0:c1] = M[r0:r1, c0:c1, :B].transpose(2, 0, 1)
     return out
 
 
@@ -607,6 +643,18 @@ def joint_mass_matrix(
     between calls (fresh pages cost more than the arithmetic on them), and with them the
     recursion's steps bound to their views (slicing costs as much as a short step);
     ``upper=False`` leaves the upper triangle alone."""
+    with _small_ufunc_buffer():
+        return _joint_mass_matrix(K, theta, M, scratch, upper)
+
+
+def _joint_mass_matrix(
+    K: CrbaModel,
+    theta: Array,
+    M: Array,
+    scratch: dict[int, tuple] | None,
+    upper: bool,
+) -> Array:
+    """The body of :func:`joint_mass_matrix`."""
     n, B = theta.shape
     if scratch is None or B not in scratch:
         work = (
@@ -697,25 +745,13 @@ def _recursion_steps(
             # A leaf's Fᵢ in the parent frame and its Ic_λ share, linear in z; the mimic
             # leaves merged into it (computed before it, their index is higher).
             Fp, own, shared = F[1 - K.depth[i] % 2], K.wrench_rows[i], K.inertia_rows[i]
-            steps.append(partial(np.matmul, K.W_leaf_own[i, own], trig[:, i], out=Fp[own, i]))
+            steps.append(_product(K.W_leaf_own[i, own], trig[:, i], Fp[own, i]))
             for j, multiplier in K.merged[i]:
                 if not K.folded[j]:
                     steps.append(partial(_add_scaled, Fp[own, i], multiplier, Fp[own, j]))
-            if K.first[i]:
-                steps.append(
-                    partial(
-                        np.matmul,
-                        K.W_leaf_inertia[i, shared],
-                        trig[:, i],
-                        out=Ic[K.slot[p], shared],
-                    )
-                )
-            else:
-                steps.append(
-                    partial(
-                        _add_product, Ic[K.slot[p], shared], K.W_leaf_inertia[i, shared], trig[:, i]
-                    )
-                )
+            steps.append(
+                _product(K.W_leaf_inertia[i, shared], trig[:, i], Ic[K.slot[p], shared], K.first[i])
+            )
             continue
         Ici = Ic[K.slot[i]]
         steps.append(partial(np.copyto, M[i, i], Ici[IZZ if K.revolute[i] else M_]))
@@ -746,9 +782,9 @@ def _recursion_steps(
                     out=Ici[18:24].reshape(2, 3, B),
                 )
             )
-            steps.append(partial(np.matmul, K.W_own[i, own], Ici, out=Fp[own, i]))
+            steps.append(_product(K.W_own[i, own], Ici, Fp[own, i]))
         else:
-            steps.append(partial(np.matmul, K.W_own[i, own, :10], Ici[:10], out=Fp[own, i]))
+            steps.append(_product(K.W_own[i, own, :10], Ici[:10], Fp[own, i]))
             steps.append(partial(_translate_inertia, Ici, theta[i]))
             steps.append(partial(np.copyto, Ici[10:24], 0.0))
         # The columns below i to the parent frame: F ← Ad_{H⁻¹}ᵀ Adᵀ_{exp(ξθ)⁻¹} F.
@@ -758,7 +794,7 @@ def _recursion_steps(
                 # Into a root's frame, only M_λj = ξ_λᵀ F_j: c (a₀ · F_j) + s (a₁ · F_j) +
                 # a₂ · F_j, the three dot products by one (3, 6) product per column.
                 Rs = R[: stop - start]
-                steps.append(partial(np.matmul, K.W_root[i], Fs[:6].transpose(1, 0, 2), out=Rs))
+                steps.append(_product(K.W_root[i], Fs[:6].transpose(1, 0, 2), Rs))
                 steps.append(partial(np.multiply, Rs[:, 0:2], trig[0:2, i], out=Rs[:, 0:2]))
                 steps.append(partial(np.add, Rs[:, 0], Rs[:, 1], out=Rs[:, 0]))
                 steps.append(partial(np.add, Rs[:, 0], Rs[:, 2], out=Fp[own.start, start:stop]))
@@ -776,19 +812,26 @@ def _recursion_steps(
             # One (6, 14) @ (14, B) product per column, batched in one call: each stays
             # below OpenBLAS's threading threshold (threads only contend on a loaded machine).
             steps.append(
-                partial(
-                    np.matmul,
-                    K.W_wrench[i],
-                    Fs.transpose(1, 0, 2),
-                    out=Fp[:6, start:stop].transpose(1, 0, 2),
+                _product(
+                    K.W_wrench[i], Fs.transpose(1, 0, 2), Fp[:6, start:stop].transpose(1, 0, 2)
                 )
             )
         # Ic_λ (+)= P_i · (joint motion of Icᵢ).
-        if K.first[i]:
-            steps.append(partial(np.matmul, K.W_inertia[i, shared], Ici, out=Ic[K.slot[p], shared]))
-        else:
-            steps.append(partial(_add_product, Ic[K.slot[p], shared], K.W_inertia[i, shared], Ici))
+        steps.append(_product(K.W_inertia[i, shared], Ici, Ic[K.slot[p], shared], K.first[i]))
     return steps
+
+
+def _product(W: Array, X: Array, out: Array, first: bool = True) -> Callable[[], object]:
+    """The step out = W @ X (or out += W @ X when not ``first``) for a constant W (m, k) and
+    X (..., k, B), without the columns of W that are 0 before its first nonzero column and
+    after its last (and X's rows there): a turn's products replace the rows it turns
+    (Panda: the matrix products' multiply-adds −30 %)."""
+    used = np.flatnonzero(np.any(W != 0.0, axis=0))
+    used_rows = slice(int(used[0]), int(used[-1]) + 1) if len(used) else slice(0, 1)
+    W_used, X_used = W[:, used_rows].copy(), X[..., used_rows, :]
+    if first:
+        return partial(np.matmul, W_used, X_used, out=out)
+    return partial(_add_product, out, W_used, X_used)
 
 
 def _add_scaled(out: Array, multiplier: float, x: Array) -> None:
@@ -809,10 +852,11 @@ def coordinate_mass_matrix(K: CrbaModel, M: Array) -> Array:
     nq = len(K.primary)
     if not K.mimic:
         return M if M.shape[0] == nq else M[:nq, :nq]
-    for j, a, multiplier in K.mimic:
-        M[a] += multiplier * M[j]
-    for j, a, multiplier in K.mimic:
-        M[:, a] += multiplier * M[:, j]
+    with _small_ufunc_buffer():
+        for j, a, multiplier in K.mimic:
+            M[a] += multiplier * M[j]
+        for j, a, multiplier in K.mimic:
+            M[:, a] += multiplier * M[:, j]
     if np.array_equal(K.primary, np.arange(nq)):
         return M[:nq, :nq]
     return M[np.ix_(K.primary, K.primary)]
@@ -826,7 +870,7 @@ def cholesky_solve_rows(A: Array, b: Array) -> tuple[Array, NDArray[np.bool_]]:
     L_ij = (A_ij − Σ_k L_ik L_jk) / L_jj for i > j (k < j)."""
     n, B = b.shape
     inv_diag = np.ones((n, B))
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"), _small_ufunc_buffer():
         for j in range(n):
             # Column j (on and below the diagonal) less the columns before it.
             if j:
@@ -847,6 +891,16 @@ def cholesky_solve_rows(A: Array, b: Array) -> tuple[Array, NDArray[np.bool_]]:
             x[j] *= inv_diag[j]
             x[:j] -= A[j, :j] * x[j]
     return x, definite
+
+
+@contextmanager
+def _small_ufunc_buffer() -> Iterator[None]:
+    """numpy's ufunc buffer at _BUFSIZE elements inside the block, restored after."""
+    previous = np.setbufsize(_BUFSIZE)
+    try:
+        yield
+    finally:
+        np.setbufsize(previous)
 
 
 def _chunk_size(n: int) -> int:
