@@ -35,6 +35,7 @@ import math
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from weakref import WeakKeyDictionary
 
 import numpy as np
@@ -235,7 +236,8 @@ class _Rows:
     """The arrays of one call, (…, B) each, reused chunk after chunk (a partial last chunk
     uses their first b columns): the inputs θ (n, B) and (θ̈, θ̇, −θ̇) (n, 3, B) (the rows
     (θ̈, θ̇) and (θ̇, −θ̇) overlap), then cos θ, (sin θ, −sin θ), the forward blocks, the wrench
-    rows and two scratch blocks."""
+    rows and two scratch blocks; ``base`` (n, 6, 1) the V̇ a root joint's block starts from;
+    ``steps`` the recursion's numpy calls bound to views of these arrays, by chunk width."""
 
     def __init__(self, am: AlignedModel, B: int):
         n = len(am.parent)
@@ -250,6 +252,8 @@ class _Rows:
         self.F = np.zeros((am.n_rows, B))
         self.t = np.empty((2, 2, B))
         self.r = np.empty((2, 2, 2, B))
+        self.base = np.zeros((n, 6, 1))
+        self.steps: dict[int, list[Callable[[], object]]] = {}
 
 
 _LAST_ROWS = threading.local()
@@ -302,7 +306,7 @@ def joint_forces_aligned(
         ws.theta[:, :b] = theta[rows].T
         ws.rates[:, 0, :b] = theta_dd[rows].T
         ws.rates[:, 1, :b] = theta_d[rows].T
-        F = _chunk(am, ws, b, Vd0)
+        F = _chunk(am, ws, b, size, Vd0)
         tau[rows] = F[am.tau_row, :b].T
     return tau
 
@@ -364,7 +368,7 @@ def inverse_dynamics_aligned(
                 np.multiply(x, multiplier, out=x)
         if not no_offset:
             np.add(theta, offset, out=theta)
-        F = _chunk(am, ws, b, Vd0)
+        F = _chunk(am, ws, b, size, Vd0)
         tau_q = F[own_rows, :b]
         for k, m, row in mimics:
             tau_q[k] += m * F[row, :b]
@@ -372,44 +376,68 @@ def inverse_dynamics_aligned(
     return tau
 
 
-def _product(A: Array, X: Array, out: Array) -> None:
-    """out = A X (X (…, k, B)), by column blocks that OpenBLAS computes on one thread."""
+def _product(A: Array, X: Array, out: Array) -> list[Callable[[], object]]:
+    """The steps out = A X (X (…, k, B)), by column blocks that OpenBLAS computes on one
+    thread."""
     step = max(LANES, SINGLE_THREAD_PRODUCT // (A.shape[0] * A.shape[1]) // LANES * LANES)
     if X.shape[-1] <= step:
-        np.matmul(A, X, out=out)
-        return
-    for j in range(0, X.shape[-1], step):
-        np.matmul(A, X[..., j : j + step], out=out[..., j : j + step])
+        return [partial(np.matmul, A, X, out=out)]
+    return [
+        partial(np.matmul, A, X[..., j : j + step], out=out[..., j : j + step])
+        for j in range(0, X.shape[-1], step)
+    ]
 
 
-def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
-    """The recursion on the first b samples of ``ws`` (θ and rows (θ̈, θ̇) filled in) -> the wrench
-    rows F (n_rows, B) (B = b padded to ``LANES`` with θ = θ̇ = θ̈ = 0), in which row
-    ``tau_row[i]`` is τᵢ.
+_KEPT_STEPS = 4
+"""Chunk widths whose bound steps a ``_Rows`` keeps (a call uses one)."""
 
-    Joint i's forward block Z (27, B) holds the rows listed at ``V_ROWS`` (module top)."""
-    n, B = len(am.parent), _padded(b)
+
+def _chunk(am: AlignedModel, ws: _Rows, b: int, B: int, Vd0: Array) -> Array:
+    """The recursion on the first B columns of ``ws`` (B ≥ b a multiple of ``LANES``; θ and
+    rows (θ̈, θ̇) filled in for the first b samples, the rest set to θ = θ̇ = θ̈ = 0) -> the
+    wrench rows F (n_rows, B), in which row ``tau_row[i]`` is τᵢ."""
     ws.theta[:, b:B] = 0.0
     ws.rates[..., b:B] = 0.0
+    # V̇ of a root joint's parent: X V̇₀, V̇₀ = (−g, 0) in the block's rows (V₀ = 0)
+    base = am.inputs @ Vd0
+    for i in np.flatnonzero(am.parent < 0):
+        ws.base[i, :, 0] = am.forward[i] @ base
+    steps = ws.steps.get(B)
+    if steps is None:
+        if len(ws.steps) >= _KEPT_STEPS:
+            ws.steps.clear()
+        steps = ws.steps[B] = _chunk_steps(am, ws, B)
+    for step in steps:
+        step()
+    return ws.F[:, :B]
+
+
+def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], object]]:
+    """The steps of the recursion on the first B columns of ``ws`` (see :func:`_chunk`), each
+    a numpy call bound to its views (slicing a view costs about as much as a short step).
+
+    Joint i's forward block Z (27, B) holds the rows listed at ``V_ROWS`` (module top)."""
+    n = len(am.parent)
+    steps: list[Callable[[], object]] = []
     theta, rates = ws.theta[:, :B], ws.rates[..., :B]
     # cos θ, sin θ from t = tan(θ/2), one vectorized transcendental instead of two:
     # w = 2 / (1 + t²), sin θ = t w, cos θ = w − 1 (t and w in place in the sin and cos rows)
     s_j, c = ws.s_j[..., :B], ws.c[:, :B]
     s = s_j[:, 0, 0]
-    np.multiply(theta, 0.5, out=s)
-    np.tan(s, out=s)
-    np.multiply(s, s, out=c)
-    np.add(c, 1.0, out=c)
-    np.divide(2.0, c, out=c)
-    np.multiply(s, c, out=s)
-    np.subtract(c, 1.0, out=c)
+    steps += [
+        partial(np.multiply, theta, 0.5, out=s),
+        partial(np.tan, s, out=s),
+        partial(np.multiply, s, s, out=c),
+        partial(np.add, c, 1.0, out=c),
+        partial(np.divide, 2.0, c, out=c),
+        partial(np.multiply, s, c, out=s),
+        partial(np.subtract, c, 1.0, out=c),
+    ]
     # (s, −s) for the rotations' J P terms, (θ̇, −θ̇) for the bias term
-    np.negative(s, out=s_j[:, 1, 0])
-    np.negative(rates[:, 1], out=rates[:, 2])
+    steps.append(partial(np.negative, s, out=s_j[:, 1, 0]))
+    steps.append(partial(np.negative, rates[:, 1], out=rates[:, 2]))
     rates_j = rates[:, 1:3, None]
     blocks, F, t, r = ws.blocks[..., :B], ws.F[:, :B], ws.t[..., :B], ws.r[..., :B]
-    # V̇₀ = (−g, 0) in the block's rows (V₀ = 0)
-    base = am.inputs @ Vd0
     # the per-joint layout as Python ints (indexing numpy arrays by joint costs more)
     parent, buffer, revolute = am.parent.tolist(), am.buffer.tolist(), am.revolute.tolist()
     own_row, slot_row = am.own_row.tolist(), am.slot_row.tolist()
@@ -420,42 +448,43 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
         p = parent[i]
         Z = blocks[buffer[i]]
         W = Z[VD_ROW:].reshape(2, 6, B)  # (V̇, V) × twist rows
-        # X (V̇_λ, V_λ), with V₀ = 0.
+        # X (V̇_λ, V_λ), with V₀ = 0 (the root's X V̇₀ is ws.base, set per chunk).
         if p < 0:
-            W[0] = (am.forward[i] @ base)[:, None]
-            W[1] = 0.0
+            steps.append(partial(np.copyto, W[0], ws.base[i]))
+            steps.append(partial(np.copyto, W[1], 0.0))
         else:
-            _product(am.forward[i], blocks[buffer[p]][VD_ROW:].reshape(2, 6, B), W)
+            steps += _product(am.forward[i], blocks[buffer[p]][VD_ROW:].reshape(2, 6, B), W)
         if revolute[i]:
             # Ad_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (y, −x) on the xy rows P of V̇ and V
             # (the x pair and the y pair swapped, times (s, −s)).
             P = W[:, 0:4].reshape(2, 2, 2, B)
-            np.multiply(P[:, ::-1], s_j[i], out=r)
-            np.multiply(P, c[i], out=P)
-            np.add(P, r, out=P)
+            steps.append(partial(np.multiply, P[:, ::-1], s_j[i], out=r))
+            steps.append(partial(np.multiply, P, c[i], out=P))
+            steps.append(partial(np.add, P, r, out=P))
             # + ξ (θ̈, θ̇) on the ω_z rows.
-            np.add(W[:, 4], rates[i, 0:2], out=W[:, 4])
+            steps.append(partial(np.add, W[:, 4], rates[i, 0:2], out=W[:, 4]))
             # − ad_{e_z θ̇} V = θ̇ (y, −x) on both 3-vectors: (V̇_x, V̇_y) += θ̇ (V_y, −V_x).
-            np.multiply(W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], out=t)
-            np.add(W[0, 0:4].reshape(2, 2, B), t, out=W[0, 0:4].reshape(2, 2, B))
+            Vd_xy = W[0, 0:4].reshape(2, 2, B)
+            steps.append(partial(np.multiply, W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], out=t))
+            steps.append(partial(np.add, Vd_xy, t, out=Vd_xy))
         else:
             # Ad_{Tz(d)⁻¹}: v ← v − d e_z × ω, (v_x, v_y) += d (ω_y, −ω_x), on V̇ and V.
-            np.multiply(W[:, 2::-2], theta[i], out=r[0])
-            np.add(W[:, 1], r[0, :, 0], out=W[:, 1])
-            np.subtract(W[:, 3], r[0, :, 1], out=W[:, 3])
+            steps.append(partial(np.multiply, W[:, 2::-2], theta[i], out=r[0]))
+            steps.append(partial(np.add, W[:, 1], r[0, :, 0], out=W[:, 1]))
+            steps.append(partial(np.subtract, W[:, 3], r[0, :, 1], out=W[:, 3]))
             # + ξ (θ̈, θ̇) on the v_z rows.
-            np.add(W[:, 5], rates[i, 0:2], out=W[:, 5])
+            steps.append(partial(np.add, W[:, 5], rates[i, 0:2], out=W[:, 5]))
             # − ad_{e_z θ̇} V = −θ̇ (e_z × ω, 0): (v̇_x, v̇_y) += θ̇ (ω_y, −ω_x).
-            np.multiply(W[1, 2::-2], rates_j[i, :, 0], out=t[0])
-            np.add(W[0, 1:4:2], t[0], out=W[0, 1:4:2])
+            steps.append(partial(np.multiply, W[1, 2::-2], rates_j[i, :, 0], out=t[0]))
+            steps.append(partial(np.add, W[0, 1:4:2], t[0], out=W[0, 1:4:2]))
         # Products ω_k v_j, ω_k ω_k, ω_k ω_(k+1), ω_x ω_z (rows 0..14, ``PRODUCTS``), then
         # Fᵢ = [Cᵢ | Mᵢ] [ω_k V_j; V̇ᵢ].
         omega, V = W[1, 0:5:2], W[1]
-        np.multiply(omega[:, None], V[1:6:2], out=Z[0:9].reshape(3, 3, B))
-        np.multiply(omega, omega, out=Z[9:12])
-        np.multiply(omega[0:2], omega[1:3], out=Z[12:14])
-        np.multiply(omega[0], omega[2], out=Z[14])
-        _product(am.force[i], Z[: VD_ROW + 6], F[own_row[i] : own_row[i] + 6])
+        steps.append(partial(np.multiply, omega[:, None], V[1:6:2], out=Z[0:9].reshape(3, 3, B)))
+        steps.append(partial(np.multiply, omega, omega, out=Z[9:12]))
+        steps.append(partial(np.multiply, omega[0:2], omega[1:3], out=Z[12:14]))
+        steps.append(partial(np.multiply, omega[0], omega[2], out=Z[14]))
+        steps += _product(am.force[i], Z[: VD_ROW + 6], F[own_row[i] : own_row[i] + 6])
 
     # Backward recursion: τᵢ = ξᵢᵀ Fᵢ, F_λ += Adᵀ_{H⁻¹} Adᵀ_{exp(ξθ)⁻¹} Fᵢ. The slot of i in λ(i)
     # gets Fᵢ = [I | X̃ᵀ_c ...] (own F; children's slots), then the rotation.
@@ -463,20 +492,20 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
         K = am.backward[i]
         stack = F[own_row[i] : own_row[i] + K.shape[1]]
         Y = F[slot_row[i] : slot_row[i] + K.shape[0]]
-        _product(K, stack, Y)
+        steps += _product(K, stack, Y)
         if parent[i] < 0:
             continue  # only τ (a z row, which the rotation leaves alone) is needed
         if revolute[i]:
             # Adᵀ_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (−y, x) on f and m (x and y swapped, times
             # (−s, s)).
             P = Y[0:4].reshape(2, 2, B)
-            np.multiply(P[:, ::-1], s_j[i, ::-1, 0], out=t)
-            np.multiply(P, c[i], out=P)
-            np.add(P, t, out=P)
+            steps.append(partial(np.multiply, P[:, ::-1], s_j[i, ::-1, 0], out=t))
+            steps.append(partial(np.multiply, P, c[i], out=P))
+            steps.append(partial(np.add, P, t, out=P))
         else:
             # Adᵀ_{Tz(d)⁻¹}: m ← m + d e_z × f, i.e. (m_x, m_y) += d (−f_y, f_x).
-            np.multiply(Y[1::-1], theta[i], out=t[0])
-            np.subtract(Y[2], t[0, 0], out=Y[2])
-            np.add(Y[3], t[0, 1], out=Y[3])
+            steps.append(partial(np.multiply, Y[1::-1], theta[i], out=t[0]))
+            steps.append(partial(np.subtract, Y[2], t[0, 0], out=Y[2]))
+            steps.append(partial(np.add, Y[3], t[0, 1], out=Y[3]))
     # τᵢ is the m_z (revolute) or f_z (prismatic) row am.tau_row[i] of F.
-    return F
+    return steps
