@@ -334,6 +334,9 @@ def inverse_dynamics_aligned(
     # rows are then one transposing copy, and the mimic rows copies of rows already in cache
     # (a gather from the transposed input costs twice as much).
     own_first = np.array_equal(coordinate[:nq], np.arange(nq))
+    # (mimic joint, its coordinate) row pairs, copied one by one (np.take with out= costs
+    # about 10 µs a call whatever the rows)
+    mimic_rows = [(j, int(coordinate[j])) for j in range(nq, len(coordinate))]
     unit, no_offset = bool(np.all(multiplier == 1.0)), not np.any(offset)
     # τ_q = Sᵀ τ: each coordinate's own joint force (rows), plus multiplier × the force of
     # every joint that mimics it.
@@ -353,14 +356,15 @@ def inverse_dynamics_aligned(
         for x, x_q in ((theta, q), (theta_d, qd), (theta_dd, qdd)):
             if own_first:
                 np.copyto(x[:nq], x_q[rows].T)
-                np.take(x[:nq], coordinate[nq:], axis=0, out=x[nq:])
+                for j, k in mimic_rows:
+                    np.copyto(x[j], x[k])
             else:
                 np.take(x_q[rows].T, coordinate, axis=0, out=x)
-        # The inputs are finite when the sums of their rows are (or when a sum overflowed).
+        # The inputs are finite when the sums of their rows are (or when a sum overflowed),
+        # summed where they are contiguous.
         if check is not None:
             with np.errstate(over="ignore", invalid="ignore"):
-                total = float(np.add.reduce(theta, axis=None))
-                total += float(np.add.reduce(ws.rates[:, 0:2, :b], axis=None))
+                total = sum(float(np.add.reduce(x_q[rows], axis=None)) for x_q in (q, qd, qdd))
             if not math.isfinite(total):
                 check()
         if not unit:
