@@ -385,9 +385,9 @@ def _product(A: Array, X: Array, out: Array) -> list[Callable[[], object]]:
     thread."""
     step = max(LANES, SINGLE_THREAD_PRODUCT // (A.shape[0] * A.shape[1]) // LANES * LANES)
     if X.shape[-1] <= step:
-        return [partial(np.matmul, A, X, out=out)]
+        return [partial(np.matmul, A, X, out)]
     return [
-        partial(np.matmul, A, X[..., j : j + step], out=out[..., j : j + step])
+        partial(np.matmul, A, X[..., j : j + step], out[..., j : j + step])
         for j in range(0, X.shape[-1], step)
     ]
 
@@ -418,7 +418,8 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, B: int, Vd0: Array) -> Array:
 
 def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], object]]:
     """The steps of the recursion on the first B columns of ``ws`` (see :func:`_chunk`), each
-    a numpy call bound to its views (slicing a view costs about as much as a short step).
+    a numpy call bound to its views (slicing a view costs about as much as a short step), the
+    output last and positional (a keyword would be a dict copy per call of the partial).
 
     Joint i's forward block Z (27, B) holds the rows listed at ``V_ROWS`` (module top)."""
     n = len(am.parent)
@@ -429,17 +430,17 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
     s_j, c = ws.s_j[..., :B], ws.c[:, :B]
     s = s_j[:, 0, 0]
     steps += [
-        partial(np.multiply, theta, 0.5, out=s),
-        partial(np.tan, s, out=s),
-        partial(np.multiply, s, s, out=c),
-        partial(np.add, c, 1.0, out=c),
-        partial(np.divide, 2.0, c, out=c),
-        partial(np.multiply, s, c, out=s),
-        partial(np.subtract, c, 1.0, out=c),
+        partial(np.multiply, theta, 0.5, s),
+        partial(np.tan, s, s),
+        partial(np.multiply, s, s, c),
+        partial(np.add, c, 1.0, c),
+        partial(np.divide, 2.0, c, c),
+        partial(np.multiply, s, c, s),
+        partial(np.subtract, c, 1.0, c),
     ]
     # (s, −s) for the rotations' J P terms, (θ̇, −θ̇) for the bias term
-    steps.append(partial(np.negative, s, out=s_j[:, 1, 0]))
-    steps.append(partial(np.negative, rates[:, 1], out=rates[:, 2]))
+    steps.append(partial(np.negative, s, s_j[:, 1, 0]))
+    steps.append(partial(np.negative, rates[:, 1], rates[:, 2]))
     rates_j = rates[:, 1:3, None]
     blocks, F, t, r = ws.blocks[..., :B], ws.F[:, :B], ws.t[..., :B], ws.r[..., :B]
     # the per-joint layout as Python ints (indexing numpy arrays by joint costs more)
@@ -462,32 +463,32 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
             # Ad_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (y, −x) on the xy rows P of V̇ and V
             # (the x pair and the y pair swapped, times (s, −s)).
             P = W[:, 0:4].reshape(2, 2, 2, B)
-            steps.append(partial(np.multiply, P[:, ::-1], s_j[i], out=r))
-            steps.append(partial(np.multiply, P, c[i], out=P))
-            steps.append(partial(np.add, P, r, out=P))
+            steps.append(partial(np.multiply, P[:, ::-1], s_j[i], r))
+            steps.append(partial(np.multiply, P, c[i], P))
+            steps.append(partial(np.add, P, r, P))
             # + ξ (θ̈, θ̇) on the ω_z rows.
-            steps.append(partial(np.add, W[:, 4], rates[i, 0:2], out=W[:, 4]))
+            steps.append(partial(np.add, W[:, 4], rates[i, 0:2], W[:, 4]))
             # − ad_{e_z θ̇} V = θ̇ (y, −x) on both 3-vectors: (V̇_x, V̇_y) += θ̇ (V_y, −V_x).
             Vd_xy = W[0, 0:4].reshape(2, 2, B)
-            steps.append(partial(np.multiply, W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], out=t))
-            steps.append(partial(np.add, Vd_xy, t, out=Vd_xy))
+            steps.append(partial(np.multiply, W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], t))
+            steps.append(partial(np.add, Vd_xy, t, Vd_xy))
         else:
             # Ad_{Tz(d)⁻¹}: v ← v − d e_z × ω, (v_x, v_y) += d (ω_y, −ω_x), on V̇ and V.
-            steps.append(partial(np.multiply, W[:, 2::-2], theta[i], out=r[0]))
-            steps.append(partial(np.add, W[:, 1], r[0, :, 0], out=W[:, 1]))
-            steps.append(partial(np.subtract, W[:, 3], r[0, :, 1], out=W[:, 3]))
+            steps.append(partial(np.multiply, W[:, 2::-2], theta[i], r[0]))
+            steps.append(partial(np.add, W[:, 1], r[0, :, 0], W[:, 1]))
+            steps.append(partial(np.subtract, W[:, 3], r[0, :, 1], W[:, 3]))
             # + ξ (θ̈, θ̇) on the v_z rows.
-            steps.append(partial(np.add, W[:, 5], rates[i, 0:2], out=W[:, 5]))
+            steps.append(partial(np.add, W[:, 5], rates[i, 0:2], W[:, 5]))
             # − ad_{e_z θ̇} V = −θ̇ (e_z × ω, 0): (v̇_x, v̇_y) += θ̇ (ω_y, −ω_x).
-            steps.append(partial(np.multiply, W[1, 2::-2], rates_j[i, :, 0], out=t[0]))
-            steps.append(partial(np.add, W[0, 1:4:2], t[0], out=W[0, 1:4:2]))
+            steps.append(partial(np.multiply, W[1, 2::-2], rates_j[i, :, 0], t[0]))
+            steps.append(partial(np.add, W[0, 1:4:2], t[0], W[0, 1:4:2]))
         # Products ω_k v_j, ω_k ω_k, ω_k ω_(k+1), ω_x ω_z (rows 0..14, ``PRODUCTS``), then
         # Fᵢ = [Cᵢ | Mᵢ] [ω_k V_j; V̇ᵢ].
         omega, V = W[1, 0:5:2], W[1]
-        steps.append(partial(np.multiply, omega[:, None], V[1:6:2], out=Z[0:9].reshape(3, 3, B)))
-        steps.append(partial(np.multiply, omega, omega, out=Z[9:12]))
-        steps.append(partial(np.multiply, omega[0:2], omega[1:3], out=Z[12:14]))
-        steps.append(partial(np.multiply, omega[0], omega[2], out=Z[14]))
+        steps.append(partial(np.multiply, omega[:, None], V[1:6:2], Z[0:9].reshape(3, 3, B)))
+        steps.append(partial(np.multiply, omega, omega, Z[9:12]))
+        steps.append(partial(np.multiply, omega[0:2], omega[1:3], Z[12:14]))
+        steps.append(partial(np.multiply, omega[0], omega[2], Z[14]))
         steps += _product(am.force[i], Z[: VD_ROW + 6], F[own_row[i] : own_row[i] + 6])
 
     # Backward recursion: τᵢ = ξᵢᵀ Fᵢ, F_λ += Adᵀ_{H⁻¹} Adᵀ_{exp(ξθ)⁻¹} Fᵢ. The slot of i in λ(i)
@@ -503,13 +504,13 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
             # Adᵀ_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (−y, x) on f and m (x and y swapped, times
             # (−s, s)).
             P = Y[0:4].reshape(2, 2, B)
-            steps.append(partial(np.multiply, P[:, ::-1], s_j[i, ::-1, 0], out=t))
-            steps.append(partial(np.multiply, P, c[i], out=P))
-            steps.append(partial(np.add, P, t, out=P))
+            steps.append(partial(np.multiply, P[:, ::-1], s_j[i, ::-1, 0], t))
+            steps.append(partial(np.multiply, P, c[i], P))
+            steps.append(partial(np.add, P, t, P))
         else:
             # Adᵀ_{Tz(d)⁻¹}: m ← m + d e_z × f, i.e. (m_x, m_y) += d (−f_y, f_x).
-            steps.append(partial(np.multiply, Y[1::-1], theta[i], out=t[0]))
-            steps.append(partial(np.subtract, Y[2], t[0, 0], out=Y[2]))
-            steps.append(partial(np.add, Y[3], t[0, 1], out=Y[3]))
+            steps.append(partial(np.multiply, Y[1::-1], theta[i], t[0]))
+            steps.append(partial(np.subtract, Y[2], t[0, 0], Y[2]))
+            steps.append(partial(np.add, Y[3], t[0, 1], Y[3]))
     # τᵢ is the m_z (revolute) or f_z (prismatic) row am.tau_row[i] of F.
     return steps
