@@ -112,7 +112,29 @@ class AlignedModel:
     n_buffers: int
 
 
+@dataclass(frozen=True)
+class CoordinateRows:
+    """How a model's coordinates map to the joint rows of the aligned recursion, for
+    :func:`inverse_dynamics_aligned` (computed once per model: a dozen small numpy calls).
+
+    ``coordinate`` (n,) the coordinate of each joint; ``own_first``: the first nq joints are
+    the coordinates in q order (then a chunk's inputs are one transposing copy), with
+    ``mimic_rows`` the (joint, its coordinate) row pairs after them; ``multiplier`` and
+    ``offset`` (n, 1) of θ = m q + offset, None when all 1 and all 0; ``own_rows`` (nq,) the
+    wrench row of each coordinate's own τ, and ``mimics`` (coordinate, multiplier, wrench row)
+    of every coupled mimic joint (τ_q = Sᵀ τ)."""
+
+    coordinate: NDArray[np.int64]
+    own_first: bool
+    mimic_rows: tuple[tuple[int, int], ...]
+    multiplier: Array | None
+    offset: Array | None
+    own_rows: NDArray[np.int64]
+    mimics: tuple[tuple[int, float, int], ...]
+
+
 _ALIGNED: WeakKeyDictionary[Model, AlignedModel] = WeakKeyDictionary()
+_COORDINATES: WeakKeyDictionary[Model, CoordinateRows] = WeakKeyDictionary()
 
 
 def rotation_taking_z_to(a: Array) -> Array:
@@ -232,6 +254,30 @@ def aligned(model: Model) -> AlignedModel:
     return result
 
 
+def coordinate_rows(model: Model) -> CoordinateRows:
+    """The coordinate layout of ``model`` in the aligned recursion (computed once per model,
+    then cached)."""
+    if model in _COORDINATES:
+        return _COORDINATES[model]
+    am = aligned(model)
+    coordinate, nq = model.joint_coordinate, model.nq
+    multiplier, offset = model.joint_multiplier[:, None], model.joint_offset[:, None]
+    result = CoordinateRows(
+        coordinate=coordinate,
+        own_first=bool(np.array_equal(coordinate[:nq], np.arange(nq))),
+        mimic_rows=tuple((j, int(coordinate[j])) for j in range(nq, len(coordinate))),
+        multiplier=None if np.all(multiplier == 1.0) else multiplier,
+        offset=None if not np.any(offset) else offset,
+        own_rows=am.tau_row[model.coordinate_joint_indices],
+        mimics=tuple(
+            (int(coordinate[j]), multiplier_j, int(am.tau_row[j]))
+            for j, _, multiplier_j in model.coupled_mimics
+        ),
+    )
+    _COORDINATES[model] = result
+    return result
+
+
 class _Rows:
     """The arrays of one call, (…, B) each, reused chunk after chunk (a partial last chunk
     uses their first b columns): the inputs θ (n, B) and (θ̈, θ̇, −θ̇) (n, 3, B) (the rows
@@ -296,9 +342,9 @@ def joint_forces_aligned(
     (V₀ = 0), chunk by chunk."""
     N, n = theta.shape
     am = aligned(model)
-    Vd0 = np.asarray(base_acceleration, dtype=float)
     size = _chunk_size(N)
     ws = _rows(am, _padded(size))
+    _set_base(am, ws, base_acceleration)
     tau = np.empty((N, n))
     for start in range(0, N, size):
         rows = slice(start, min(start + size, N))
@@ -306,7 +352,7 @@ def joint_forces_aligned(
         ws.theta[:, :b] = theta[rows].T
         ws.rates[:, 0, :b] = theta_dd[rows].T
         ws.rates[:, 1, :b] = theta_d[rows].T
-        F = _chunk(am, ws, b, size, Vd0)
+        F = _chunk(am, ws, b, size)
         tau[rows] = F[am.tau_row, :b].T
     return tau
 
@@ -325,41 +371,27 @@ def inverse_dynamics_aligned(
     ``check``, if given, is called when a chunk's inputs are not all finite (the sum of its
     rows is not finite): it raises the error, or returns when the sum merely overflowed."""
     N = q.shape[0]
-    am = aligned(model)
-    Vd0 = np.asarray(base_acceleration, dtype=float)
-    coordinate, multiplier = model.joint_coordinate, model.joint_multiplier[:, None]
-    offset = model.joint_offset[:, None]
+    am, cr = aligned(model), coordinate_rows(model)
     nq = model.nq
-    # The usual order: the first nq joints are the coordinates, mimic joints after them; their
-    # rows are then one transposing copy, and the mimic rows copies of rows already in cache
-    # (a gather from the transposed input costs twice as much).
-    own_first = np.array_equal(coordinate[:nq], np.arange(nq))
-    # (mimic joint, its coordinate) row pairs, copied one by one (np.take with out= costs
-    # about 10 µs a call whatever the rows)
-    mimic_rows = [(j, int(coordinate[j])) for j in range(nq, len(coordinate))]
-    unit, no_offset = bool(np.all(multiplier == 1.0)), not np.any(offset)
-    # τ_q = Sᵀ τ: each coordinate's own joint force (rows), plus multiplier × the force of
-    # every joint that mimics it.
-    own_rows = am.tau_row[model.coordinate_joint_indices]
-    mimics = [
-        (int(coordinate[j]), multiplier_j, int(am.tau_row[j]))
-        for j, _, multiplier_j in model.coupled_mimics
-    ]
     size = _chunk_size(N)
     ws = _rows(am, _padded(size))
-    tau = np.empty((N, model.nq))
+    _set_base(am, ws, base_acceleration)
+    tau = np.empty((N, nq))
     for start in range(0, N, size):
         rows = slice(start, min(start + size, N))
         b = rows.stop - start
         # θ = m q + offset, θ̇ = m q̇, θ̈ = m q̈, as (n, b) rows.
         theta, theta_dd, theta_d = ws.theta[:, :b], ws.rates[:, 0, :b], ws.rates[:, 1, :b]
         for x, x_q in ((theta, q), (theta_d, qd), (theta_dd, qdd)):
-            if own_first:
+            if cr.own_first:
+                # the coordinates' rows one transposing copy, the mimic rows copies of rows
+                # already in cache (a gather from the transposed input costs twice as much;
+                # np.take with out= about 10 µs a call whatever the rows)
                 np.copyto(x[:nq], x_q[rows].T)
-                for j, k in mimic_rows:
+                for j, k in cr.mimic_rows:
                     np.copyto(x[j], x[k])
             else:
-                np.take(x_q[rows].T, coordinate, axis=0, out=x)
+                np.take(x_q[rows].T, cr.coordinate, axis=0, out=x)
         # The inputs are finite when the sums of their rows are (or when a sum overflowed),
         # summed where they are contiguous.
         if check is not None:
@@ -367,14 +399,16 @@ def inverse_dynamics_aligned(
                 total = sum(float(np.add.reduce(x_q[rows], axis=None)) for x_q in (q, qd, qdd))
             if not math.isfinite(total):
                 check()
-        if not unit:
+        if cr.multiplier is not None:
             for x in (theta, theta_d, theta_dd):
-                np.multiply(x, multiplier, out=x)
-        if not no_offset:
-            np.add(theta, offset, out=theta)
-        F = _chunk(am, ws, b, size, Vd0)
-        tau_q = F[own_rows, :b]
-        for k, m, row in mimics:
+                np.multiply(x, cr.multiplier, out=x)
+        if cr.offset is not None:
+            np.add(theta, cr.offset, out=theta)
+        F = _chunk(am, ws, b, size)
+        # τ_q = Sᵀ τ: each coordinate's own joint force (rows), plus multiplier × the force of
+        # every joint that mimics it.
+        tau_q = F[cr.own_rows, :b]
+        for k, m, row in cr.mimics:
             tau_q[k] += m * F[row, :b]
         tau[rows] = tau_q.T
     return tau
@@ -396,16 +430,21 @@ _KEPT_STEPS = 4
 """Chunk widths whose bound steps a ``_Rows`` keeps (a call uses one)."""
 
 
-def _chunk(am: AlignedModel, ws: _Rows, b: int, B: int, Vd0: Array) -> Array:
-    """The recursion on the first B columns of ``ws`` (B ≥ b a multiple of ``LANES``; θ and
-    rows (θ̈, θ̇) filled in for the first b samples, the rest set to θ = θ̇ = θ̈ = 0) -> the
-    wrench rows F (n_rows, B), in which row ``tau_row[i]`` is τᵢ."""
-    ws.theta[:, b:B] = 0.0
-    ws.rates[..., b:B] = 0.0
-    # V̇ of a root joint's parent: X V̇₀, V̇₀ = (−g, 0) in the block's rows (V₀ = 0)
+def _set_base(am: AlignedModel, ws: _Rows, base_acceleration: ArrayLike) -> None:
+    """Set ``ws.base`` for V̇₀ (6,) (V₀ = 0): X V̇₀ for each root joint, in the block's rows."""
+    Vd0 = np.asarray(base_acceleration, dtype=float)
     base = am.inputs @ Vd0
     for i in np.flatnonzero(am.parent < 0):
         ws.base[i, :, 0] = am.forward[i] @ base
+
+
+def _chunk(am: AlignedModel, ws: _Rows, b: int, B: int) -> Array:
+    """The recursion on the first B columns of ``ws`` (B ≥ b a multiple of ``LANES``; θ and
+    rows (θ̈, θ̇) filled in for the first b samples, the rest set to θ = θ̇ = θ̈ = 0; ``base``
+    set by :func:`_set_base`) -> the wrench rows F (n_rows, B), in which row ``tau_row[i]``
+    is τᵢ."""
+    ws.theta[:, b:B] = 0.0
+    ws.rates[..., b:B] = 0.0
     steps = ws.steps.get(B)
     if steps is None:
         if len(ws.steps) >= _KEPT_STEPS:
