@@ -500,17 +500,22 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
             steps += _product(am.forward[i], blocks[buffer[p]][VD_ROW:].reshape(2, 6, B), W)
         if revolute[i]:
             # Ad_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (y, −x) on the xy rows P of V̇ and V
-            # (the x pair and the y pair swapped, times (s, −s)).
-            P = W[:, 0:4].reshape(2, 2, 2, B)
-            steps.append(partial(np.multiply, P[:, ::-1], s_j[i], r))
+            # (the x pair and the y pair swapped, times (s, −s)); of V̇ alone below a root
+            # (V_λ = 0).
+            P = W[:, 0:4].reshape(2, 2, 2, B)[: 1 if p < 0 else 2]
+            steps.append(partial(np.multiply, P[:, ::-1], s_j[i], r[: len(P)]))
             steps.append(partial(np.multiply, P, c[i], P))
-            steps.append(partial(np.add, P, r, P))
+            steps.append(partial(np.add, P, r[: len(P)], P))
             # + ξ (θ̈, θ̇) on the ω_z rows.
             steps.append(partial(np.add, W[:, 4], rates[i, 0:2], W[:, 4]))
-            # − ad_{e_z θ̇} V = θ̇ (y, −x) on both 3-vectors: (V̇_x, V̇_y) += θ̇ (V_y, −V_x).
+            # − ad_{e_z θ̇} V = θ̇ (y, −x) on both 3-vectors: (V̇_x, V̇_y) += θ̇ (V_y, −V_x)
+            # (zero below a root).
             Vd_xy = W[0, 0:4].reshape(2, 2, B)
-            steps.append(partial(np.multiply, W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], t))
-            steps.append(partial(np.add, Vd_xy, t, Vd_xy))
+            if p >= 0:
+                steps.append(
+                    partial(np.multiply, W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], t)
+                )
+                steps.append(partial(np.add, Vd_xy, t, Vd_xy))
         else:
             # Ad_{Tz(d)⁻¹}: v ← v − d e_z × ω, (v_x, v_y) += d (ω_y, −ω_x), on V̇ and V.
             steps.append(partial(np.multiply, W[:, 2::-2], theta[i], r[0]))
@@ -518,17 +523,22 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
             steps.append(partial(np.subtract, W[:, 3], r[0, :, 1], W[:, 3]))
             # + ξ (θ̈, θ̇) on the v_z rows.
             steps.append(partial(np.add, W[:, 5], rates[i, 0:2], W[:, 5]))
-            # − ad_{e_z θ̇} V = −θ̇ (e_z × ω, 0): (v̇_x, v̇_y) += θ̇ (ω_y, −ω_x).
-            steps.append(partial(np.multiply, W[1, 2::-2], rates_j[i, :, 0], t[0]))
-            steps.append(partial(np.add, W[0, 1:4:2], t[0], W[0, 1:4:2]))
+            # − ad_{e_z θ̇} V = −θ̇ (e_z × ω, 0): (v̇_x, v̇_y) += θ̇ (ω_y, −ω_x) (zero below a
+            # root).
+            if p >= 0:
+                steps.append(partial(np.multiply, W[1, 2::-2], rates_j[i, :, 0], t[0]))
+                steps.append(partial(np.add, W[0, 1:4:2], t[0], W[0, 1:4:2]))
         # Products ω_k v_j, ω_k ω_k, ω_k ω_(k+1), ω_x ω_z (rows 0..14, ``PRODUCTS``), then
-        # Fᵢ = [Cᵢ | Mᵢ] [ω_k V_j; V̇ᵢ].
+        # Fᵢ = [Cᵢ | Mᵢ] [ω_k V_j; V̇ᵢ], a leaf's straight into its slot in λ(i) (its
+        # backward step, [I] Fᵢ, would be a copy).
+        leaf = am.backward[i].shape[1] == 6
+        F_i = F[slot_row[i] : slot_row[i] + 6] if leaf else F[own_row[i] : own_row[i] + 6]
         omega, V = W[1, 0:5:2], W[1]
         steps.append(partial(np.multiply, omega[:, None], V[1:6:2], Z[0:9].reshape(3, 3, B)))
         steps.append(partial(np.multiply, omega, omega, Z[9:12]))
         steps.append(partial(np.multiply, omega[0:2], omega[1:3], Z[12:14]))
         steps.append(partial(np.multiply, omega[0], omega[2], Z[14]))
-        steps += _product(am.force[i], Z[: VD_ROW + 6], F[own_row[i] : own_row[i] + 6])
+        steps += _product(am.force[i], Z[: VD_ROW + 6], F_i)
 
     # Backward recursion: τᵢ = ξᵢᵀ Fᵢ, F_λ += Adᵀ_{H⁻¹} Adᵀ_{exp(ξθ)⁻¹} Fᵢ. The slot of i in λ(i)
     # gets Fᵢ = [I | X̃ᵀ_c ...] (own F; children's slots), then the rotation.
@@ -536,7 +546,8 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
         K = am.backward[i]
         stack = F[own_row[i] : own_row[i] + K.shape[1]]
         Y = F[slot_row[i] : slot_row[i] + K.shape[0]]
-        steps += _product(K, stack, Y)
+        if K.shape[1] > 6:  # a leaf's Fᵢ is in its slot already
+            steps += _product(K, stack, Y)
         if parent[i] < 0:
             continue  # only τ (a z row, which the rotation leaves alone) is needed
         if revolute[i]:
