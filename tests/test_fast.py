@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import concurrent.futures
 import warnings
 from pathlib import Path
 
@@ -266,3 +267,29 @@ def test_chunks_are_equal_and_none_is_small():
         assert size % fast.LANES == 0, f"chunk width {size} at N = {N}"
         assert len(widths) == max(1, round(N / fast.CHUNK)), f"chunk count at N = {N}"
         assert min(widths) >= min(N, size // 2), f"last chunk {widths[-1]} of {size} at N = {N}"
+
+
+def test_working_arrays_and_bound_steps_kept_between_calls(erd_dir):
+    # Consecutive calls in a thread reuse its working arrays and the steps bound to them (by
+    # chunk width): alternate robots (mimic joints, a tree, a multiplier and offset) and
+    # sizes (more widths than are kept), in one thread and then in two at once; every τ must
+    # equal, to the bit, that of a call on fresh arrays.
+    models = _dispatch_models(erd_dir)
+    calls = []
+    for k, (model, N) in enumerate(
+        [(models[0], 40), (models[1], 1100), (models[0], 9), (models[2], 30), (models[0], 3),
+         (models[0], 17), (models[0], 33), (models[0], 65), (models[1], 3), (models[0], 5000)]
+    ):
+        q, qd, qdd = random_states(model, N, seed=20 + k)
+        fast._LAST_ROWS.value = None
+        calls.append((model, q, qd, qdd, urdfdyn.inverse_dynamics(model, q, qd, qdd)))
+
+    def check(model, q, qd, qdd, fresh):
+        tau = urdfdyn.inverse_dynamics(model, q, qd, qdd)
+        assert np.array_equal(tau, fresh), f"{model.name}: τ at N = {len(q)} after reuse"
+
+    for call in calls + calls:
+        check(*call)
+    with concurrent.futures.ThreadPoolExecutor(2) as pool:
+        for result in [pool.submit(check, *call) for call in calls * 5]:
+            result.result()
