@@ -416,13 +416,16 @@ def inverse_dynamics_aligned(
 
 def _product(A: Array, X: Array, out: Array) -> list[Callable[[], object]]:
     """The steps out = A X (X (…, k, B)), by column blocks that OpenBLAS computes on one
-    thread."""
+    thread, of equal widths (multiples of ``LANES``; a narrow last block costs more per
+    column: 6 × 21 by 5000 columns 15 % faster as 3 × 1672 than as 2080 + 2080 + 840)."""
     step = max(LANES, SINGLE_THREAD_PRODUCT // (A.shape[0] * A.shape[1]) // LANES * LANES)
-    if X.shape[-1] <= step:
+    B = X.shape[-1]
+    if B <= step:
         return [partial(np.matmul, A, X, out)]
+    width = _padded(-(-B // -(-B // step)))
     return [
-        partial(np.matmul, A, X[..., j : j + step], out[..., j : j + step])
-        for j in range(0, X.shape[-1], step)
+        partial(np.matmul, A, X[..., j : j + width], out[..., j : j + width])
+        for j in range(0, B, width)
     ]
 
 
