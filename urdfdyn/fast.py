@@ -26,7 +26,8 @@ Row orders inside the recursion (``V_ROWS``, ``WRENCH_ROWS``): twists as
 (ωx, vx, ωy, vy, ωz, vz), so that the rows a z-rotation turns are the first four and the ω rows
 are every other one; wrenches as (fx, fy, mx, my, fz, mz), so that the rows a z-rotation turns
 come first and the joint force is row 4 (prismatic) or 5 (revolute). Each step of the
-recursion is then one numpy call on a range of rows (about 17 calls per joint and chunk).
+recursion is then one numpy call on a range of rows (about 17 calls per joint and chunk),
+bound once to its views of the working arrays (``_chunk_steps``) and kept with them.
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ from .spatial import ad, adjoint, inverse, pose
 Array = NDArray[np.float64]
 
 CHUNK = 4096
-"""Samples per chunk (about): a chunk costs a fixed ~200 µs of numpy calls (about 15 per
+"""Samples per chunk (about): a chunk costs a fixed ~130 µs of numpy calls (about 17 per
 joint) plus its samples, so wider chunks amortize that, while the working set leaves L2 for
 L3 without a measurable loss (Panda, N = 1e4 and 1e5: 4096 to 5000 samples 10 to 15 % faster
 per sample than 1400; Talos reduced, 32 joints: 4096 about 8 % faster than 1400)."""
@@ -280,10 +281,11 @@ def coordinate_rows(model: Model) -> CoordinateRows:
 
 class _Rows:
     """The arrays of one call, (…, B) each, reused chunk after chunk (a partial last chunk
-    uses their first b columns): the inputs θ (n, B) and (θ̈, θ̇, −θ̇) (n, 3, B) (the rows
-    (θ̈, θ̇) and (θ̇, −θ̇) overlap), then cos θ, (sin θ, −sin θ), the forward blocks, the wrench
-    rows and two scratch blocks; ``base`` (n, 6, 1) the V̇ a root joint's block starts from;
-    ``steps`` the recursion's numpy calls bound to views of these arrays, by chunk width."""
+    is computed at the full width, zeros after its b samples): the inputs θ (n, B) and
+    (θ̈, θ̇, −θ̇) (n, 3, B) (the rows (θ̈, θ̇) and (θ̇, −θ̇) overlap), then cos θ, (sin θ, −sin θ),
+    the forward blocks, the wrench rows and two scratch blocks; ``base`` (n, 6, 1) the V̇ a
+    root joint's block starts from; ``steps`` the recursion's numpy calls bound to views of
+    these arrays, by chunk width."""
 
     def __init__(self, am: AlignedModel, B: int):
         n = len(am.parent)
@@ -495,7 +497,7 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
         p = parent[i]
         Z = blocks[buffer[i]]
         W = Z[VD_ROW:].reshape(2, 6, B)  # (V̇, V) × twist rows
-        # X (V̇_λ, V_λ), with V₀ = 0 (the root's X V̇₀ is ws.base, set per chunk).
+        # X (V̇_λ, V_λ), with V₀ = 0 (a root's X V̇₀ is ws.base, set per call by _set_base).
         if p < 0:
             steps.append(partial(np.copyto, W[0], ws.base[i]))
             steps.append(partial(np.copyto, W[1], 0.0))
@@ -513,8 +515,8 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
             steps.append(partial(np.add, W[:, 4], rates[i, 0:2], W[:, 4]))
             # − ad_{e_z θ̇} V = θ̇ (y, −x) on both 3-vectors: (V̇_x, V̇_y) += θ̇ (V_y, −V_x)
             # (zero below a root).
-            Vd_xy = W[0, 0:4].reshape(2, 2, B)
             if p >= 0:
+                Vd_xy = W[0, 0:4].reshape(2, 2, B)
                 steps.append(
                     partial(np.multiply, W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], t)
                 )
