@@ -26,7 +26,8 @@ Row orders inside the recursion (``V_ROWS``, ``WRENCH_ROWS``): twists as
 (ωx, vx, ωy, vy, ωz, vz), so that the rows a z-rotation turns are the first four and the ω rows
 are every other one; wrenches as (fx, fy, mx, my, fz, mz), so that the rows a z-rotation turns
 come first and the joint force is row 4 (prismatic) or 5 (revolute). Each step of the
-recursion is then one numpy call on a range of rows (about 17 calls per joint and chunk).
+recursion is then one numpy call on a range of rows (about 17 calls per joint and chunk),
+bound once to its views of the working arrays (``_chunk_steps``) and kept with them.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ import math
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from weakref import WeakKeyDictionary
 
 import numpy as np
@@ -46,7 +48,7 @@ from .spatial import ad, adjoint, inverse, pose
 Array = NDArray[np.float64]
 
 CHUNK = 4096
-"""Samples per chunk (about): a chunk costs a fixed ~200 µs of numpy calls (about 15 per
+"""Samples per chunk (about): a chunk costs a fixed ~130 µs of numpy calls (about 17 per
 joint) plus its samples, so wider chunks amortize that, while the working set leaves L2 for
 L3 without a measurable loss (Panda, N = 1e4 and 1e5: 4096 to 5000 samples 10 to 15 % faster
 per sample than 1400; Talos reduced, 32 joints: 4096 about 8 % faster than 1400)."""
@@ -111,7 +113,29 @@ class AlignedModel:
     n_buffers: int
 
 
+@dataclass(frozen=True)
+class CoordinateRows:
+    """How a model's coordinates map to the joint rows of the aligned recursion, for
+    :func:`inverse_dynamics_aligned` (computed once per model: a dozen small numpy calls).
+
+    ``coordinate`` (n,) the coordinate of each joint; ``own_first``: the first nq joints are
+    the coordinates in q order (then a chunk's inputs are one transposing copy), with
+    ``mimic_rows`` the (joint, its coordinate) row pairs after them; ``multiplier`` and
+    ``offset`` (n, 1) of θ = m q + offset, None when all 1 and all 0; ``own_rows`` (nq,) the
+    wrench row of each coordinate's own τ, and ``mimics`` (coordinate, multiplier, wrench row)
+    of every coupled mimic joint (τ_q = Sᵀ τ)."""
+
+    coordinate: NDArray[np.int64]
+    own_first: bool
+    mimic_rows: tuple[tuple[int, int], ...]
+    multiplier: Array | None
+    offset: Array | None
+    own_rows: NDArray[np.int64]
+    mimics: tuple[tuple[int, float, int], ...]
+
+
 _ALIGNED: WeakKeyDictionary[Model, AlignedModel] = WeakKeyDictionary()
+_COORDINATES: WeakKeyDictionary[Model, CoordinateRows] = WeakKeyDictionary()
 
 
 def rotation_taking_z_to(a: Array) -> Array:
@@ -231,11 +255,37 @@ def aligned(model: Model) -> AlignedModel:
     return result
 
 
+def coordinate_rows(model: Model) -> CoordinateRows:
+    """The coordinate layout of ``model`` in the aligned recursion (computed once per model,
+    then cached)."""
+    if model in _COORDINATES:
+        return _COORDINATES[model]
+    am = aligned(model)
+    coordinate, nq = model.joint_coordinate, model.nq
+    multiplier, offset = model.joint_multiplier[:, None], model.joint_offset[:, None]
+    result = CoordinateRows(
+        coordinate=coordinate,
+        own_first=bool(np.array_equal(coordinate[:nq], np.arange(nq))),
+        mimic_rows=tuple((j, int(coordinate[j])) for j in range(nq, len(coordinate))),
+        multiplier=None if np.all(multiplier == 1.0) else multiplier,
+        offset=None if not np.any(offset) else offset,
+        own_rows=am.tau_row[model.coordinate_joint_indices],
+        mimics=tuple(
+            (int(coordinate[j]), multiplier_j, int(am.tau_row[j]))
+            for j, _, multiplier_j in model.coupled_mimics
+        ),
+    )
+    _COORDINATES[model] = result
+    return result
+
+
 class _Rows:
     """The arrays of one call, (…, B) each, reused chunk after chunk (a partial last chunk
-    uses their first b columns): the inputs θ (n, B) and (θ̈, θ̇, −θ̇) (n, 3, B) (the rows
-    (θ̈, θ̇) and (θ̇, −θ̇) overlap), then cos θ, (sin θ, −sin θ), the forward blocks, the wrench
-    rows and two scratch blocks."""
+    is computed at the full width, zeros after its b samples): the inputs θ (n, B) and
+    (θ̈, θ̇, −θ̇) (n, 3, B) (the rows (θ̈, θ̇) and (θ̇, −θ̇) overlap), then cos θ, (sin θ, −sin θ),
+    the forward blocks, the wrench rows and two scratch blocks; ``base`` (n, 6, 1) the V̇ a
+    root joint's block starts from; ``steps`` the recursion's numpy calls bound to views of
+    these arrays, by chunk width."""
 
     def __init__(self, am: AlignedModel, B: int):
         n = len(am.parent)
@@ -250,6 +300,8 @@ class _Rows:
         self.F = np.zeros((am.n_rows, B))
         self.t = np.empty((2, 2, B))
         self.r = np.empty((2, 2, 2, B))
+        self.base = np.zeros((n, 6, 1))
+        self.steps: dict[int, list[Callable[[], object]]] = {}
 
 
 _LAST_ROWS = threading.local()
@@ -292,9 +344,9 @@ def joint_forces_aligned(
     (V₀ = 0), chunk by chunk."""
     N, n = theta.shape
     am = aligned(model)
-    Vd0 = np.asarray(base_acceleration, dtype=float)
     size = _chunk_size(N)
     ws = _rows(am, _padded(size))
+    _set_base(am, ws, base_acceleration)
     tau = np.empty((N, n))
     for start in range(0, N, size):
         rows = slice(start, min(start + size, N))
@@ -302,7 +354,7 @@ def joint_forces_aligned(
         ws.theta[:, :b] = theta[rows].T
         ws.rates[:, 0, :b] = theta_dd[rows].T
         ws.rates[:, 1, :b] = theta_d[rows].T
-        F = _chunk(am, ws, b, Vd0)
+        F = _chunk(am, ws, b, size)
         tau[rows] = F[am.tau_row, :b].T
     return tau
 
@@ -321,95 +373,120 @@ def inverse_dynamics_aligned(
     ``check``, if given, is called when a chunk's inputs are not all finite (the sum of its
     rows is not finite): it raises the error, or returns when the sum merely overflowed."""
     N = q.shape[0]
-    am = aligned(model)
-    Vd0 = np.asarray(base_acceleration, dtype=float)
-    coordinate, multiplier = model.joint_coordinate, model.joint_multiplier[:, None]
-    offset = model.joint_offset[:, None]
+    am, cr = aligned(model), coordinate_rows(model)
     nq = model.nq
-    # The usual order: the first nq joints are the coordinates, mimic joints after them; their
-    # rows are then one transposing copy, and the mimic rows copies of rows already in cache
-    # (a gather from the transposed input costs twice as much).
-    own_first = np.array_equal(coordinate[:nq], np.arange(nq))
-    unit, no_offset = bool(np.all(multiplier == 1.0)), not np.any(offset)
-    # τ_q = Sᵀ τ: each coordinate's own joint force (rows), plus multiplier × the force of
-    # every joint that mimics it.
-    own_rows = am.tau_row[model.coordinate_joint_indices]
-    mimics = [
-        (int(coordinate[j]), multiplier_j, int(am.tau_row[j]))
-        for j, _, multiplier_j in model.coupled_mimics
-    ]
     size = _chunk_size(N)
     ws = _rows(am, _padded(size))
-    tau = np.empty((N, model.nq))
+    _set_base(am, ws, base_acceleration)
+    tau = np.empty((N, nq))
     for start in range(0, N, size):
         rows = slice(start, min(start + size, N))
         b = rows.stop - start
         # θ = m q + offset, θ̇ = m q̇, θ̈ = m q̈, as (n, b) rows.
         theta, theta_dd, theta_d = ws.theta[:, :b], ws.rates[:, 0, :b], ws.rates[:, 1, :b]
         for x, x_q in ((theta, q), (theta_d, qd), (theta_dd, qdd)):
-            if own_first:
+            if cr.own_first:
+                # the coordinates' rows one transposing copy, the mimic rows copies of rows
+                # already in cache (a gather from the transposed input costs twice as much;
+                # np.take with out= about 10 µs a call whatever the rows)
                 np.copyto(x[:nq], x_q[rows].T)
-                np.take(x[:nq], coordinate[nq:], axis=0, out=x[nq:])
+                for j, k in cr.mimic_rows:
+                    np.copyto(x[j], x[k])
             else:
-                np.take(x_q[rows].T, coordinate, axis=0, out=x)
-        # The inputs are finite when the sums of their rows are (or when a sum overflowed).
+                np.take(x_q[rows].T, cr.coordinate, axis=0, out=x)
+        # The inputs are finite when the sums of their rows are (or when a sum overflowed),
+        # summed where they are contiguous.
         if check is not None:
             with np.errstate(over="ignore", invalid="ignore"):
-                total = float(np.add.reduce(theta, axis=None))
-                total += float(np.add.reduce(ws.rates[:, 0:2, :b], axis=None))
+                total = sum(float(np.add.reduce(x_q[rows], axis=None)) for x_q in (q, qd, qdd))
             if not math.isfinite(total):
                 check()
-        if not unit:
+        if cr.multiplier is not None:
             for x in (theta, theta_d, theta_dd):
-                np.multiply(x, multiplier, out=x)
-        if not no_offset:
-            np.add(theta, offset, out=theta)
-        F = _chunk(am, ws, b, Vd0)
-        tau_q = F[own_rows, :b]
-        for k, m, row in mimics:
+                np.multiply(x, cr.multiplier, out=x)
+        if cr.offset is not None:
+            np.add(theta, cr.offset, out=theta)
+        F = _chunk(am, ws, b, size)
+        # τ_q = Sᵀ τ: each coordinate's own joint force (rows), plus multiplier × the force of
+        # every joint that mimics it.
+        tau_q = F[cr.own_rows, :b]
+        for k, m, row in cr.mimics:
             tau_q[k] += m * F[row, :b]
         tau[rows] = tau_q.T
     return tau
 
 
-def _product(A: Array, X: Array, out: Array) -> None:
-    """out = A X (X (…, k, B)), by column blocks that OpenBLAS computes on one thread."""
+def _product(A: Array, X: Array, out: Array) -> list[Callable[[], object]]:
+    """The steps out = A X (X (…, k, B)), by column blocks that OpenBLAS computes on one
+    thread, of equal widths (multiples of ``LANES``; a narrow last block costs more per
+    column: 6 × 21 by 5000 columns 15 % faster as 3 × 1672 than as 2080 + 2080 + 840)."""
     step = max(LANES, SINGLE_THREAD_PRODUCT // (A.shape[0] * A.shape[1]) // LANES * LANES)
-    if X.shape[-1] <= step:
-        np.matmul(A, X, out=out)
-        return
-    for j in range(0, X.shape[-1], step):
-        np.matmul(A, X[..., j : j + step], out=out[..., j : j + step])
+    B = X.shape[-1]
+    if B <= step:
+        return [partial(np.matmul, A, X, out)]
+    width = _padded(-(-B // -(-B // step)))
+    return [
+        partial(np.matmul, A, X[..., j : j + width], out[..., j : j + width])
+        for j in range(0, B, width)
+    ]
 
 
-def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
-    """The recursion on the first b samples of ``ws`` (θ and rows (θ̈, θ̇) filled in) -> the wrench
-    rows F (n_rows, B) (B = b padded to ``LANES`` with θ = θ̇ = θ̈ = 0), in which row
-    ``tau_row[i]`` is τᵢ.
+_KEPT_STEPS = 4
+"""Chunk widths whose bound steps a ``_Rows`` keeps (a call uses one)."""
 
-    Joint i's forward block Z (27, B) holds the rows listed at ``V_ROWS`` (module top)."""
-    n, B = len(am.parent), _padded(b)
+
+def _set_base(am: AlignedModel, ws: _Rows, base_acceleration: ArrayLike) -> None:
+    """Set ``ws.base`` for V̇₀ (6,) (V₀ = 0): X V̇₀ for each root joint, in the block's rows."""
+    Vd0 = np.asarray(base_acceleration, dtype=float)
+    base = am.inputs @ Vd0
+    for i in np.flatnonzero(am.parent < 0):
+        ws.base[i, :, 0] = am.forward[i] @ base
+
+
+def _chunk(am: AlignedModel, ws: _Rows, b: int, B: int) -> Array:
+    """The recursion on the first B columns of ``ws`` (B ≥ b a multiple of ``LANES``; θ and
+    rows (θ̈, θ̇) filled in for the first b samples, the rest set to θ = θ̇ = θ̈ = 0; ``base``
+    set by :func:`_set_base`) -> the wrench rows F (n_rows, B), in which row ``tau_row[i]``
+    is τᵢ."""
     ws.theta[:, b:B] = 0.0
     ws.rates[..., b:B] = 0.0
+    steps = ws.steps.get(B)
+    if steps is None:
+        if len(ws.steps) >= _KEPT_STEPS:
+            ws.steps.clear()
+        steps = ws.steps[B] = _chunk_steps(am, ws, B)
+    for step in steps:
+        step()
+    return ws.F[:, :B]
+
+
+def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], object]]:
+    """The steps of the recursion on the first B columns of ``ws`` (see :func:`_chunk`), each
+    a numpy call bound to its views (slicing a view costs about as much as a short step), the
+    output last and positional (a keyword would be a dict copy per call of the partial).
+
+    Joint i's forward block Z (27, B) holds the rows listed at ``V_ROWS`` (module top)."""
+    n = len(am.parent)
+    steps: list[Callable[[], object]] = []
     theta, rates = ws.theta[:, :B], ws.rates[..., :B]
     # cos θ, sin θ from t = tan(θ/2), one vectorized transcendental instead of two:
     # w = 2 / (1 + t²), sin θ = t w, cos θ = w − 1 (t and w in place in the sin and cos rows)
     s_j, c = ws.s_j[..., :B], ws.c[:, :B]
     s = s_j[:, 0, 0]
-    np.multiply(theta, 0.5, out=s)
-    np.tan(s, out=s)
-    np.multiply(s, s, out=c)
-    np.add(c, 1.0, out=c)
-    np.divide(2.0, c, out=c)
-    np.multiply(s, c, out=s)
-    np.subtract(c, 1.0, out=c)
+    steps += [
+        partial(np.multiply, theta, 0.5, s),
+        partial(np.tan, s, s),
+        partial(np.multiply, s, s, c),
+        partial(np.add, c, 1.0, c),
+        partial(np.divide, 2.0, c, c),
+        partial(np.multiply, s, c, s),
+        partial(np.subtract, c, 1.0, c),
+    ]
     # (s, −s) for the rotations' J P terms, (θ̇, −θ̇) for the bias term
-    np.negative(s, out=s_j[:, 1, 0])
-    np.negative(rates[:, 1], out=rates[:, 2])
+    steps.append(partial(np.negative, s, s_j[:, 1, 0]))
+    steps.append(partial(np.negative, rates[:, 1], rates[:, 2]))
     rates_j = rates[:, 1:3, None]
     blocks, F, t, r = ws.blocks[..., :B], ws.F[:, :B], ws.t[..., :B], ws.r[..., :B]
-    # V̇₀ = (−g, 0) in the block's rows (V₀ = 0)
-    base = am.inputs @ Vd0
     # the per-joint layout as Python ints (indexing numpy arrays by joint costs more)
     parent, buffer, revolute = am.parent.tolist(), am.buffer.tolist(), am.revolute.tolist()
     own_row, slot_row = am.own_row.tolist(), am.slot_row.tolist()
@@ -420,42 +497,53 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
         p = parent[i]
         Z = blocks[buffer[i]]
         W = Z[VD_ROW:].reshape(2, 6, B)  # (V̇, V) × twist rows
-        # X (V̇_λ, V_λ), with V₀ = 0.
+        # X (V̇_λ, V_λ), with V₀ = 0 (a root's X V̇₀ is ws.base, set per call by _set_base).
         if p < 0:
-            W[0] = (am.forward[i] @ base)[:, None]
-            W[1] = 0.0
+            steps.append(partial(np.copyto, W[0], ws.base[i]))
+            steps.append(partial(np.copyto, W[1], 0.0))
         else:
-            _product(am.forward[i], blocks[buffer[p]][VD_ROW:].reshape(2, 6, B), W)
+            steps += _product(am.forward[i], blocks[buffer[p]][VD_ROW:].reshape(2, 6, B), W)
         if revolute[i]:
             # Ad_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (y, −x) on the xy rows P of V̇ and V
-            # (the x pair and the y pair swapped, times (s, −s)).
-            P = W[:, 0:4].reshape(2, 2, 2, B)
-            np.multiply(P[:, ::-1], s_j[i], out=r)
-            np.multiply(P, c[i], out=P)
-            np.add(P, r, out=P)
+            # (the x pair and the y pair swapped, times (s, −s)); of V̇ alone below a root
+            # (V_λ = 0).
+            P = W[:, 0:4].reshape(2, 2, 2, B)[: 1 if p < 0 else 2]
+            steps.append(partial(np.multiply, P[:, ::-1], s_j[i], r[: len(P)]))
+            steps.append(partial(np.multiply, P, c[i], P))
+            steps.append(partial(np.add, P, r[: len(P)], P))
             # + ξ (θ̈, θ̇) on the ω_z rows.
-            np.add(W[:, 4], rates[i, 0:2], out=W[:, 4])
-            # − ad_{e_z θ̇} V = θ̇ (y, −x) on both 3-vectors: (V̇_x, V̇_y) += θ̇ (V_y, −V_x).
-            np.multiply(W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], out=t)
-            np.add(W[0, 0:4].reshape(2, 2, B), t, out=W[0, 0:4].reshape(2, 2, B))
+            steps.append(partial(np.add, W[:, 4], rates[i, 0:2], W[:, 4]))
+            # − ad_{e_z θ̇} V = θ̇ (y, −x) on both 3-vectors: (V̇_x, V̇_y) += θ̇ (V_y, −V_x)
+            # (zero below a root).
+            if p >= 0:
+                Vd_xy = W[0, 0:4].reshape(2, 2, B)
+                steps.append(
+                    partial(np.multiply, W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], t)
+                )
+                steps.append(partial(np.add, Vd_xy, t, Vd_xy))
         else:
             # Ad_{Tz(d)⁻¹}: v ← v − d e_z × ω, (v_x, v_y) += d (ω_y, −ω_x), on V̇ and V.
-            np.multiply(W[:, 2::-2], theta[i], out=r[0])
-            np.add(W[:, 1], r[0, :, 0], out=W[:, 1])
-            np.subtract(W[:, 3], r[0, :, 1], out=W[:, 3])
+            steps.append(partial(np.multiply, W[:, 2::-2], theta[i], r[0]))
+            steps.append(partial(np.add, W[:, 1], r[0, :, 0], W[:, 1]))
+            steps.append(partial(np.subtract, W[:, 3], r[0, :, 1], W[:, 3]))
             # + ξ (θ̈, θ̇) on the v_z rows.
-            np.add(W[:, 5], rates[i, 0:2], out=W[:, 5])
-            # − ad_{e_z θ̇} V = −θ̇ (e_z × ω, 0): (v̇_x, v̇_y) += θ̇ (ω_y, −ω_x).
-            np.multiply(W[1, 2::-2], rates_j[i, :, 0], out=t[0])
-            np.add(W[0, 1:4:2], t[0], out=W[0, 1:4:2])
+            steps.append(partial(np.add, W[:, 5], rates[i, 0:2], W[:, 5]))
+            # − ad_{e_z θ̇} V = −θ̇ (e_z × ω, 0): (v̇_x, v̇_y) += θ̇ (ω_y, −ω_x) (zero below a
+            # root).
+            if p >= 0:
+                steps.append(partial(np.multiply, W[1, 2::-2], rates_j[i, :, 0], t[0]))
+                steps.append(partial(np.add, W[0, 1:4:2], t[0], W[0, 1:4:2]))
         # Products ω_k v_j, ω_k ω_k, ω_k ω_(k+1), ω_x ω_z (rows 0..14, ``PRODUCTS``), then
-        # Fᵢ = [Cᵢ | Mᵢ] [ω_k V_j; V̇ᵢ].
+        # Fᵢ = [Cᵢ | Mᵢ] [ω_k V_j; V̇ᵢ], a leaf's straight into its slot in λ(i) (its
+        # backward step, [I] Fᵢ, would be a copy).
+        leaf = am.backward[i].shape[1] == 6
+        F_i = F[slot_row[i] : slot_row[i] + 6] if leaf else F[own_row[i] : own_row[i] + 6]
         omega, V = W[1, 0:5:2], W[1]
-        np.multiply(omega[:, None], V[1:6:2], out=Z[0:9].reshape(3, 3, B))
-        np.multiply(omega, omega, out=Z[9:12])
-        np.multiply(omega[0:2], omega[1:3], out=Z[12:14])
-        np.multiply(omega[0], omega[2], out=Z[14])
-        _product(am.force[i], Z[: VD_ROW + 6], F[own_row[i] : own_row[i] + 6])
+        steps.append(partial(np.multiply, omega[:, None], V[1:6:2], Z[0:9].reshape(3, 3, B)))
+        steps.append(partial(np.multiply, omega, omega, Z[9:12]))
+        steps.append(partial(np.multiply, omega[0:2], omega[1:3], Z[12:14]))
+        steps.append(partial(np.multiply, omega[0], omega[2], Z[14]))
+        steps += _product(am.force[i], Z[: VD_ROW + 6], F_i)
 
     # Backward recursion: τᵢ = ξᵢᵀ Fᵢ, F_λ += Adᵀ_{H⁻¹} Adᵀ_{exp(ξθ)⁻¹} Fᵢ. The slot of i in λ(i)
     # gets Fᵢ = [I | X̃ᵀ_c ...] (own F; children's slots), then the rotation.
@@ -463,20 +551,21 @@ def _chunk(am: AlignedModel, ws: _Rows, b: int, Vd0: Array) -> Array:
         K = am.backward[i]
         stack = F[own_row[i] : own_row[i] + K.shape[1]]
         Y = F[slot_row[i] : slot_row[i] + K.shape[0]]
-        _product(K, stack, Y)
+        if K.shape[1] > 6:  # a leaf's Fᵢ is in its slot already
+            steps += _product(K, stack, Y)
         if parent[i] < 0:
             continue  # only τ (a z row, which the rotation leaves alone) is needed
         if revolute[i]:
             # Adᵀ_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (−y, x) on f and m (x and y swapped, times
             # (−s, s)).
             P = Y[0:4].reshape(2, 2, B)
-            np.multiply(P[:, ::-1], s_j[i, ::-1, 0], out=t)
-            np.multiply(P, c[i], out=P)
-            np.add(P, t, out=P)
+            steps.append(partial(np.multiply, P[:, ::-1], s_j[i, ::-1, 0], t))
+            steps.append(partial(np.multiply, P, c[i], P))
+            steps.append(partial(np.add, P, t, P))
         else:
             # Adᵀ_{Tz(d)⁻¹}: m ← m + d e_z × f, i.e. (m_x, m_y) += d (−f_y, f_x).
-            np.multiply(Y[1::-1], theta[i], out=t[0])
-            np.subtract(Y[2], t[0, 0], out=Y[2])
-            np.add(Y[3], t[0, 1], out=Y[3])
+            steps.append(partial(np.multiply, Y[1::-1], theta[i], t[0]))
+            steps.append(partial(np.subtract, Y[2], t[0, 0], Y[2]))
+            steps.append(partial(np.add, Y[3], t[0, 1], Y[3]))
     # τᵢ is the m_z (revolute) or f_z (prismatic) row am.tau_row[i] of F.
-    return F
+    return steps
