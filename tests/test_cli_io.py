@@ -350,7 +350,17 @@ def test_readme_four_bar_example_output():
     assert "$ " + cmd in readme
     shown = readme.split("$ " + cmd + "\n", 1)[1].split("...", 1)[0]
     proc = run(*cmd.split()[1:], cwd=ROBOTS.parent, check_rc=0)
-    assert proc.out.startswith(shown), (shown, proc.out[:200])
+    # The header and times as shown; τ to 1e-12 (the last digit printed depends on the BLAS
+    # kernels of the machine: an AVX2 and an AVX-512 OpenBLAS differ there).
+    shown_lines, out_lines = shown.splitlines(), proc.out.splitlines()
+    assert out_lines[0] == shown_lines[0], ("header", shown_lines[0], out_lines[0])
+    assert len(shown_lines) > 2, "the README shows rows of the output"
+    for k, (a, b) in enumerate(zip(shown_lines[1:], out_lines[1:], strict=False), start=2):
+        (t_a, tau_a), (t_b, tau_b) = a.split(","), b.split(",")
+        assert t_a == t_b, f"line {k}: t {t_b}, README {t_a}"
+        assert float(tau_b) == pytest.approx(float(tau_a), rel=1e-12, abs=1e-12), (
+            f"line {k}: tau_crank {tau_b}, README {tau_a}"
+        )
 
 
 if __name__ == "__main__":  # pragma: no cover
