@@ -523,7 +523,7 @@ def test_keyboard_interrupt(tmp_path):
     time.sleep(0.2)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
-    assert p.returncode == 130
+    assert p.returncode == 130, f"exit status {p.returncode}, stderr {err.decode()!r}"
     assert "Traceback" not in err.decode() and len(err.decode().splitlines()) == 1
     assert os.listdir(out_dir) == []  # temp file removed, no OUT.csv
 
