@@ -515,6 +515,10 @@ def test_keyboard_interrupt(tmp_path):
         [_exe(), "inverse", str(PANDA), str(csv), "-o", str(out_dir / "OUT.csv"),
          "--chunk-rows", "4"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        # SIGINT at its default in the child: a shell's background job (pytest ... &) ignores
+        # it, and an ignored signal stays ignored across exec (Python then installs no
+        # KeyboardInterrupt handler).
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.monotonic() + 60
     while not os.listdir(out_dir) and time.monotonic() < deadline and p.poll() is None:
