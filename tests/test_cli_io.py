@@ -355,7 +355,9 @@ def test_readme_four_bar_example_output():
     shown_lines, out_lines = shown.splitlines(), proc.out.splitlines()
     assert out_lines[0] == shown_lines[0], ("header", shown_lines[0], out_lines[0])
     assert len(shown_lines) > 2, "the README shows rows of the output"
-    for k, (a, b) in enumerate(zip(shown_lines[1:], out_lines[1:], strict=False), start=2):
+    assert len(out_lines) >= len(shown_lines), ("fewer rows than the README shows", out_lines)
+    for k, (a, b) in enumerate(zip(shown_lines[1:], out_lines[1:len(shown_lines)], strict=True),
+                               start=2):
         (t_a, tau_a), (t_b, tau_b) = a.split(","), b.split(",")
         assert t_a == t_b, f"line {k}: t {t_b}, README {t_a}"
         assert float(tau_b) == pytest.approx(float(tau_a), rel=1e-12, abs=1e-12), (
