@@ -57,7 +57,7 @@ SINGLE_THREAD_PRODUCT = 65536 * 4
 """OpenBLAS computes a matrix product m×k by k×n on one thread while m·n·k is at most this
 (its SMP threshold); above, it starts threads, which on a busy machine wait for a core and
 cost more than they save on products this small (10 to 40 rows). Products that would exceed
-it are split by columns (:func:`_product`)."""
+it are split by columns (:func:`_blocked_product_steps`)."""
 
 LANES = 8
 """Chunks are computed on a multiple of 8 samples (zero padded), the width of OpenBLAS's
@@ -248,8 +248,20 @@ def aligned(model: Model) -> AlignedModel:
             free.append(int(buffer[i]))
 
     result = AlignedModel(
-        X, M, revolute, parent, forward, V_in, force, tuple(backward),
-        own_row, slot_row, tau_row, row, buffer, n_buffers,
+        X,
+        M,
+        revolute,
+        parent,
+        forward,
+        V_in,
+        force,
+        tuple(backward),
+        own_row,
+        slot_row,
+        tau_row,
+        row,
+        buffer,
+        n_buffers,
     )
     _ALIGNED[model] = result
     return result
@@ -416,7 +428,7 @@ def inverse_dynamics_aligned(
     return tau
 
 
-def _product(A: Array, X: Array, out: Array) -> list[Callable[[], object]]:
+def _blocked_product_steps(A: Array, X: Array, out: Array) -> list[Callable[[], object]]:
     """The steps out = A X (X (…, k, B)), by column blocks that OpenBLAS computes on one
     thread, of equal widths (multiples of ``LANES``; a narrow last block costs more per
     column: 6 × 21 by 5000 columns 15 % faster as 3 × 1672 than as 2080 + 2080 + 840)."""
@@ -502,7 +514,9 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
             steps.append(partial(np.copyto, W[0], ws.base[i]))
             steps.append(partial(np.copyto, W[1], 0.0))
         else:
-            steps += _product(am.forward[i], blocks[buffer[p]][VD_ROW:].reshape(2, 6, B), W)
+            steps += _blocked_product_steps(
+                am.forward[i], blocks[buffer[p]][VD_ROW:].reshape(2, 6, B), W
+            )
         if revolute[i]:
             # Ad_{Rz(θ)⁻¹}: (x, y) ← c (x, y) + s (y, −x) on the xy rows P of V̇ and V
             # (the x pair and the y pair swapped, times (s, −s)); of V̇ alone below a root
@@ -517,9 +531,7 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
             # (zero below a root).
             if p >= 0:
                 Vd_xy = W[0, 0:4].reshape(2, 2, B)
-                steps.append(
-                    partial(np.multiply, W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], t)
-                )
+                steps.append(partial(np.multiply, W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], t))
                 steps.append(partial(np.add, Vd_xy, t, Vd_xy))
         else:
             # Ad_{Tz(d)⁻¹}: v ← v − d e_z × ω, (v_x, v_y) += d (ω_y, −ω_x), on V̇ and V.
@@ -543,7 +555,7 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
         steps.append(partial(np.multiply, omega, omega, Z[9:12]))
         steps.append(partial(np.multiply, omega[0:2], omega[1:3], Z[12:14]))
         steps.append(partial(np.multiply, omega[0], omega[2], Z[14]))
-        steps += _product(am.force[i], Z[: VD_ROW + 6], F_i)
+        steps += _blocked_product_steps(am.force[i], Z[: VD_ROW + 6], F_i)
 
     # Backward recursion: τᵢ = ξᵢᵀ Fᵢ, F_λ += Adᵀ_{H⁻¹} Adᵀ_{exp(ξθ)⁻¹} Fᵢ. The slot of i in λ(i)
     # gets Fᵢ = [I | X̃ᵀ_c ...] (own F; children's slots), then the rotation.
@@ -552,7 +564,7 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
         stack = F[own_row[i] : own_row[i] + K.shape[1]]
         Y = F[slot_row[i] : slot_row[i] + K.shape[0]]
         if K.shape[1] > 6:  # a leaf's Fᵢ is in its slot already
-            steps += _product(K, stack, Y)
+            steps += _blocked_product_steps(K, stack, Y)
         if parent[i] < 0:
             continue  # only τ (a z row, which the rotation leaves alone) is needed
         if revolute[i]:

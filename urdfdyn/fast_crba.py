@@ -722,7 +722,8 @@ def _recursion_steps(
 ) -> list[Callable[[], object]]:
     """The steps of the CRBA from the leaves (see :func:`joint_mass_matrix`), each a numpy
     call bound to its views of the working arrays: trig (5, n, B), Ic (slots, 25, B),
-    F_rows (2, 14, n B), R (n, 3, B), theta (n, B), M (n, n, B)."""
+    F_rows (2, 14, n B), R (n, 3, B), theta (n, B), M (n, n, B); the output last and
+    positional (a keyword would be a dict copy per call of the partial)."""
     n, B = theta.shape
     steps: list[Callable[[], object]] = []
     # Ic[i] (25, B): extended rows of the composite inertia: parameters (0..9), turn products
@@ -745,12 +746,14 @@ def _recursion_steps(
             # A leaf's Fᵢ in the parent frame and its Ic_λ share, linear in z; the mimic
             # leaves merged into it (computed before it, their index is higher).
             Fp, own, shared = F[1 - K.depth[i] % 2], K.wrench_rows[i], K.inertia_rows[i]
-            steps.append(_product(K.W_leaf_own[i, own], trig[:, i], Fp[own, i]))
+            steps.append(_trimmed_product_step(K.W_leaf_own[i, own], trig[:, i], Fp[own, i]))
             for j, multiplier in K.merged[i]:
                 if not K.folded[j]:
                     steps.append(partial(_add_scaled, Fp[own, i], multiplier, Fp[own, j]))
             steps.append(
-                _product(K.W_leaf_inertia[i, shared], trig[:, i], Ic[K.slot[p], shared], K.first[i])
+                _trimmed_product_step(
+                    K.W_leaf_inertia[i, shared], trig[:, i], Ic[K.slot[p], shared], K.first[i]
+                )
             )
             continue
         Ici = Ic[K.slot[i]]
@@ -771,7 +774,7 @@ def _recursion_steps(
                     np.multiply,
                     Ici[None, 0:4],
                     trig[0:2, i, None, :],
-                    out=Ici[10:18].reshape(2, 4, B),
+                    Ici[10:18].reshape(2, 4, B),
                 )
             )
             steps.append(
@@ -779,12 +782,12 @@ def _recursion_steps(
                     np.multiply,
                     Ici[None, 4:7],
                     trig[2:4, i, None, :],
-                    out=Ici[18:24].reshape(2, 3, B),
+                    Ici[18:24].reshape(2, 3, B),
                 )
             )
-            steps.append(_product(K.W_own[i, own], Ici, Fp[own, i]))
+            steps.append(_trimmed_product_step(K.W_own[i, own], Ici, Fp[own, i]))
         else:
-            steps.append(_product(K.W_own[i, own, :10], Ici[:10], Fp[own, i]))
+            steps.append(_trimmed_product_step(K.W_own[i, own, :10], Ici[:10], Fp[own, i]))
             steps.append(partial(_translate_inertia, Ici, theta[i]))
             steps.append(partial(np.copyto, Ici[10:24], 0.0))
         # The columns below i to the parent frame: F ← Ad_{H⁻¹}ᵀ Adᵀ_{exp(ξθ)⁻¹} F.
@@ -794,34 +797,36 @@ def _recursion_steps(
                 # Into a root's frame, only M_λj = ξ_λᵀ F_j: c (a₀ · F_j) + s (a₁ · F_j) +
                 # a₂ · F_j, the three dot products by one (3, 6) product per column.
                 Rs = R[: stop - start]
-                steps.append(_product(K.W_root[i], Fs[:6].transpose(1, 0, 2), Rs))
-                steps.append(partial(np.multiply, Rs[:, 0:2], trig[0:2, i], out=Rs[:, 0:2]))
-                steps.append(partial(np.add, Rs[:, 0], Rs[:, 1], out=Rs[:, 0]))
-                steps.append(partial(np.add, Rs[:, 0], Rs[:, 2], out=Fp[own.start, start:stop]))
+                steps.append(_trimmed_product_step(K.W_root[i], Fs[:6].transpose(1, 0, 2), Rs))
+                steps.append(partial(np.multiply, Rs[:, 0:2], trig[0:2, i], Rs[:, 0:2]))
+                steps.append(partial(np.add, Rs[:, 0], Rs[:, 1], Rs[:, 0]))
+                steps.append(partial(np.add, Rs[:, 0], Rs[:, 2], Fp[own.start, start:stop]))
                 continue
             if K.revolute[i]:
                 cs = trig[0:2, i, None, None, :]
                 steps.append(
-                    partial(
-                        np.multiply, Fs[None, :4], cs, out=Fs[6:14].reshape(2, 4, stop - start, B)
-                    )
+                    partial(np.multiply, Fs[None, :4], cs, Fs[6:14].reshape(2, 4, stop - start, B))
                 )
             else:
-                steps.append(partial(np.multiply, Fs[:4], theta[i], out=Fs[6:10]))
+                steps.append(partial(np.multiply, Fs[:4], theta[i], Fs[6:10]))
                 steps.append(partial(np.copyto, Fs[10:14], 0.0))
             # One (6, 14) @ (14, B) product per column, batched in one call: each stays
             # below OpenBLAS's threading threshold (threads only contend on a loaded machine).
             steps.append(
-                _product(
+                _trimmed_product_step(
                     K.W_wrench[i], Fs.transpose(1, 0, 2), Fp[:6, start:stop].transpose(1, 0, 2)
                 )
             )
         # Ic_λ (+)= P_i · (joint motion of Icᵢ).
-        steps.append(_product(K.W_inertia[i, shared], Ici, Ic[K.slot[p], shared], K.first[i]))
+        steps.append(
+            _trimmed_product_step(K.W_inertia[i, shared], Ici, Ic[K.slot[p], shared], K.first[i])
+        )
     return steps
 
 
-def _product(W: Array, X: Array, out: Array, first: bool = True) -> Callable[[], object]:
+def _trimmed_product_step(
+    W: Array, X: Array, out: Array, first: bool = True
+) -> Callable[[], object]:
     """The step out = W @ X (or out += W @ X when not ``first``) for a constant W (m, k) and
     X (..., k, B), without the columns of W that are 0 before its first nonzero column and
     after its last (and X's rows there): a turn's products replace the rows it turns
@@ -830,7 +835,7 @@ def _product(W: Array, X: Array, out: Array, first: bool = True) -> Callable[[],
     used_rows = slice(int(used[0]), int(used[-1]) + 1) if len(used) else slice(0, 1)
     W_used, X_used = W[:, used_rows].copy(), X[..., used_rows, :]
     if first:
-        return partial(np.matmul, W_used, X_used, out=out)
+        return partial(np.matmul, W_used, X_used, out)
     return partial(_add_product, out, W_used, X_used)
 
 

@@ -27,8 +27,9 @@ and wrenches written in swapped rows (ω, v) and (m, f), Ṽ = Pᵀ Ṽ^s and F�
 Arranged for the cost per numpy call (about 0.3 to 1 µs each here, far above the arithmetic):
 the state (q, q̇, q̈, V̇₀) enters through one matrix product whose floats, read as complex
 numbers, have entries iθ that give cos θ and sin θ by one exp (e^{iθ} = cos θ + i sin θ);
-products of two vectors per joint are taken on equal-shape gathers (``take``), not broadcast;
-2-D products by ``ndarray.dot``, which costs less per call than the matmul ufunc.
+products of two vectors per joint are taken on equal-shape gathers (``take``) and outer
+products by matmul, not broadcast (a broadcast multiply costs more per call); 2-D products
+by ``ndarray.dot``, which costs less per call than the matmul ufunc.
 """
 
 from __future__ import annotations
@@ -388,15 +389,14 @@ def _forces(sm: SmallModel, y: Array) -> Array:
     # Ṽ^s = Aᵀ (S̃ θ̇) and Aᵀ S̃ θ̈ + Ṽ̇₀ (rows 0 and 1 of X); Ṽ̇^s = that + Aᵀ ad_{V^s} S̃ θ̇
     X = sm.descent.dot(S_rates).reshape(n, 2, 6)
     V = X[:, 0]
-    ad_terms = (V[:, :, None] * S_rates[:n, None, :6]).reshape(n, 36).dot(sm.ad_table)
+    ad_terms = np.matmul(V[:, :, None], S_rates[:n, None, :6]).reshape(n, 36).dot(sm.ad_table)
     Vd = X[:, 1]
     Vd += sm.descent_joints.dot(ad_terms)
     # z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)] with the body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇)
     P = P[:n]
-    body = X @ P
     z = np.empty((n, 48, 1))
-    z[:, :12, 0] = body.reshape(n, 12)
-    np.multiply(body[:, 0, :, None], body[:, 0, None, :], out=z[:, 12:, 0].reshape(n, 6, 6))
+    body = np.matmul(X, P, out=z[:, :12, 0].reshape(n, 2, 6))
+    np.matmul(body[:, 0, :, None], body[:, 0, None, :], out=z[:, 12:, 0].reshape(n, 6, 6))
     # F̃ = force z; F̃^s = P F̃; Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij: F̃^s carried to every
     # ancestor)
     F = (P @ (sm.force @ z)).reshape(n, 6)
