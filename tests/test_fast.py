@@ -293,3 +293,44 @@ def test_working_arrays_and_bound_steps_kept_between_calls(erd_dir):
     with concurrent.futures.ThreadPoolExecutor(2) as pool:
         for result in [pool.submit(check, *call) for call in calls * 5]:
             result.result()
+
+
+def test_one_state_work_arrays_kept_per_thread(erd_dir):
+    # One state writes into arrays kept per thread and model (fast_small._Work): alternate
+    # robots (mimic fingers, a tree, a multiplier with offset and a slide) and quantities
+    # (τ, M, C, and the joint forces of the plain-recursion check), in one thread and then in
+    # two at once; every result must equal, to the bit, that of a call on fresh arrays, and
+    # stay as it was returned when later calls reuse the arrays.
+    models = _dispatch_models(erd_dir)
+    Vd0 = dynamics.base_acceleration(dynamics.GRAVITY)
+
+    def results(model, q, qd, qdd):
+        theta, theta_d = model.joint_positions(q), model.joint_rates(qd)
+        return (
+            urdfdyn.inverse_dynamics(model, q, qd, qdd),
+            urdfdyn.mass_matrix(model, q),
+            urdfdyn.coriolis_matrix(model, q, qd),
+            fast_small.joint_forces_small(model, theta, theta_d, model.joint_rates(qdd), Vd0),
+        )
+
+    calls = []
+    for k in range(9):
+        model = models[k % 3]
+        q, qd, qdd = (x[0] for x in random_states(model, 1, seed=40 + k))
+        vars(fast_small.small_model(model).per_thread).clear()  # fresh arrays
+        fresh = results(model, q, qd, qdd)
+        calls.append((model, q, qd, qdd, fresh, [a.copy() for a in fresh]))
+
+    def check(model, q, qd, qdd, fresh, copies):
+        names = ("tau", "M", "C", "joint forces")
+        for name, again, first in zip(names, results(model, q, qd, qdd), fresh, strict=True):
+            assert np.array_equal(again, first), f"{model.name}: {name} of one state after reuse"
+
+    for call in calls + calls:
+        check(*call)
+    with concurrent.futures.ThreadPoolExecutor(2) as pool:
+        for result in [pool.submit(check, *call) for call in calls * 20]:
+            result.result()
+    for model, *_, fresh, copies in calls:
+        for name, kept, copy in zip(("tau", "M", "C", "joint forces"), fresh, copies, strict=True):
+            assert np.array_equal(kept, copy), f"{model.name}: a returned {name} was overwritten"

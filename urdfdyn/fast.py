@@ -248,20 +248,8 @@ def aligned(model: Model) -> AlignedModel:
             free.append(int(buffer[i]))
 
     result = AlignedModel(
-        X,
-        M,
-        revolute,
-        parent,
-        forward,
-        V_in,
-        force,
-        tuple(backward),
-        own_row,
-        slot_row,
-        tau_row,
-        row,
-        buffer,
-        n_buffers,
+        X, M, revolute, parent, forward, V_in, force, tuple(backward),
+        own_row, slot_row, tau_row, row, buffer, n_buffers,
     )
     _ALIGNED[model] = result
     return result
@@ -531,7 +519,9 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
             # (zero below a root).
             if p >= 0:
                 Vd_xy = W[0, 0:4].reshape(2, 2, B)
-                steps.append(partial(np.multiply, W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], t))
+                steps.append(
+                    partial(np.multiply, W[1, 0:4].reshape(2, 2, B)[::-1], rates_j[i], t)
+                )
                 steps.append(partial(np.add, Vd_xy, t, Vd_xy))
         else:
             # Ad_{Tz(d)⁻¹}: v ← v − d e_z × ω, (v_x, v_y) += d (ω_y, −ω_x), on V̇ and V.

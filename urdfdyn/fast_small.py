@@ -29,13 +29,15 @@ the state (q, q̇, q̈, V̇₀) enters through one matrix product whose floats, 
 numbers, have entries iθ that give cos θ and sin θ by one exp (e^{iθ} = cos θ + i sin θ);
 products of two vectors per joint are taken on equal-shape gathers (``take``) and outer
 products by matmul, not broadcast (a broadcast multiply costs more per call); 2-D products
-by ``ndarray.dot``, which costs less per call than the matmul ufunc.
+by ``ndarray.dot``, which costs less per call than the matmul ufunc; every step writes into
+arrays made once per thread and model, through views bound once (:class:`_Work`).
 """
 
 from __future__ import annotations
 
+import threading
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -99,6 +101,8 @@ class SmallModel:
     coordinate: Array | None
     ad_matrix: Array
     momentum_matrix: Array
+    per_thread: threading.local = field(default_factory=threading.local, compare=False, repr=False)
+    """Each thread's :class:`_Work` for this model (it goes with the model)."""
 
 
 _SMALL: dict[int, tuple[weakref.ref[Model], SmallModel]] = {}
@@ -221,6 +225,67 @@ def small_model(model: Model) -> SmallModel:
 _ONE = np.ones(1)
 
 
+class _Work:
+    """The arrays of one state's computation for a :class:`SmallModel`, with the views that
+    the steps read and write bound once: making a view or a fresh array costs about as much
+    as a small numpy call, and the few-call path is nothing but such calls (the Panda: one
+    state 1.4 times as fast as with fresh arrays). One per thread and model
+    (:func:`_work`); what the functions return is always a fresh array."""
+
+    def __init__(self, sm: SmallModel) -> None:
+        n, m, nq = sm.n, sm.n + 1, sm.nq
+        # x = (q, q̇, q̈, V̇₀, 1) -> y: the bases' complex entries (turns), then the rates
+        self.x = np.empty(3 * nq + 7)
+        self.finite = np.empty(3 * nq + 7, dtype=bool)
+        self.y = np.empty(20 * m)
+        self.y_bases = self.y[: 8 * m]
+        self.turns = self.y.view(np.complex128)[0 : 4 * m : 2]
+        self.rates = self.y[8 * m :].reshape(m, 12)
+        # _poses: the gathered bases (2, 16 m), their products (m, 1, 16), P¹ (m, 6, 6) and
+        # per jump the ancestors' poses and the product
+        self.bases = np.empty((2, 16 * m))
+        self.products = np.empty((m, 1, 16))
+        self.products_flat = self.products.reshape(16 * m)
+        self.poses = [np.empty((m, 6, 6)) for _ in range(len(sm.jumps) + 1)]
+        self.first_poses = self.poses[0].reshape(m, 1, 36)
+        self.ancestor_poses = [np.empty((m, 6, 6)) for _ in sm.jumps]
+        P = self.poses[-1]
+        self.P_flat = P.reshape(36 * m)
+        self.P_joints = P[:n]
+        # _forces: S̃ and the rates (m, 12); X = [Ṽ^s; Ṽ̇^s] (n, 2, 6); the outer products
+        # Ṽ^s (S̃ θ̇)ᵀ and their ad terms; z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)] (n, 48, 1); F̃, F̃^s; Y
+        self.S = np.empty((m, 12))
+        self.S_joints = self.S[:n, :6]
+        self.S_rates = np.empty((m, 12))
+        self.S_rates_rows = self.S_rates[:n, None, :6]
+        self.X = np.empty((n, 2, 6))
+        self.X_flat = self.X.reshape(n, 12)
+        self.V_columns = self.X[:, 0, :, None]
+        self.Vd = self.X[:, 1]
+        self.outer = np.empty((n, 6, 6))
+        self.outer_flat = self.outer.reshape(n, 36)
+        self.ad_terms = np.empty((n, 6))
+        self.ad_sums = np.empty((n, 6))
+        self.z = np.empty((n, 48, 1))
+        self.body = self.z[:, :12, 0].reshape(n, 2, 6)
+        self.body_columns = self.body[:, 0, :, None]
+        self.body_rows = self.body[:, 0, None, :]
+        self.body_outer = self.z[:, 12:, 0].reshape(n, 6, 6)
+        self.F_body = np.empty((n, 6, 1))
+        self.F = np.empty((n, 6, 1))
+        self.F_rows = self.F.reshape(n, 6).T
+        self.Y = np.empty((n, n))
+        self.Y_flat = self.Y.reshape(n * n)
+
+
+def _work(sm: SmallModel) -> _Work:
+    """This thread's :class:`_Work` for ``sm`` (made on first use)."""
+    work = getattr(sm.per_thread, "work", None)
+    if work is None:
+        work = sm.per_thread.work = _Work(sm)
+    return work
+
+
 def inverse_dynamics_one(
     model: Model, q: object, qd: object, qdd: object, base_acceleration: Array
 ) -> Array | None:
@@ -235,16 +300,17 @@ def inverse_dynamics_one(
         and q.dtype == qd.dtype == qdd.dtype == np.float64  # type: ignore[attr-defined]
     ):
         return None
-    x = np.concatenate((q, qd, qdd, base_acceleration, _ONE))  # type: ignore[arg-type]
-    if np.count_nonzero(np.isfinite(x)) < len(x):
+    w = _work(sm)
+    x = np.concatenate((q, qd, qdd, base_acceleration, _ONE), out=w.x)  # type: ignore[arg-type]
+    if np.count_nonzero(np.isfinite(x, w.finite)) < len(x):
         return None
     # per joint (iθ_λ, 1 + iθ_λ, iθ, 1 + iθ) as complex numbers, then the rates;
     # e^{iθ} = cos θ + i sin θ in place
-    y = x.dot(sm.state_map)
-    turns = y.view(np.complex128)[0 : 4 * (sm.n + 1) : 2]
-    np.exp(turns, out=turns)
+    x.dot(sm.state_map, w.y)
+    np.exp(w.turns, w.turns)
     # τ_q = Σ_ij A_ij S_ik Y_ij
-    return _forces(sm, y).reshape(sm.n * sm.n).dot(sm.coordinate_ancestry)
+    _forces(sm, w)
+    return w.Y_flat.dot(sm.coordinate_ancestry)
 
 
 def joint_forces_small(
@@ -263,8 +329,9 @@ def joint_forces_small(
     rates = np.zeros((n + 1, 2, 6))
     rates[:n, 0], rates[:n, 1] = theta_d[:, None], theta_dd[:, None]
     rates[n, 1] = np.asarray(base_acceleration, float)[SWAP]
-    Y = _forces(sm, np.concatenate([bases.ravel(), rates.ravel()]))
-    return (sm.ancestry * Y).sum(axis=1)
+    w = _work(sm)
+    np.concatenate([bases.ravel(), rates.ravel()], out=w.y)
+    return (sm.ancestry * _forces(sm, w)).sum(axis=1)
 
 
 def mass_matrix_one(model: Model, q: object) -> Array | None:
@@ -356,48 +423,51 @@ def _twists_and_inertias(sm: SmallModel, q_one: Array) -> tuple[Array, Array]:
     (swapped rows), for q_one = (q, 1) (nq + 1,)."""
     n = sm.n
     # the bases (cos θ, sin θ, 1, θ) of every joint and its parent, then the poses Pᵢ
-    y = q_one.dot(sm.position_map)
-    turns = y.view(np.complex128)[0 : 4 * (n + 1) : 2]
-    np.exp(turns, out=turns)
-    P = _poses(sm, y)[:n]
+    w = _work(sm)
+    q_one.dot(sm.position_map, w.y_bases)
+    np.exp(w.turns, w.turns)
+    P = _poses(sm, w)[:n]
     S = P.reshape(n * 36).take(sm.joint_twist_entries).reshape(n, 6)
     return S, P @ sm.inertia @ P.transpose(0, 2, 1)
 
 
-def _poses(sm: SmallModel, y: Array) -> Array:
-    """Pᵢ = Ad_{g_{0i}} (m, 6, 6), in the swapped rows, from the bases in y (the first 8 m
-    floats, after e^{iθ}: (cos θ, sin θ, 1, θ) of the parent and of the joint)."""
-    m = sm.n + 1
+def _poses(sm: SmallModel, w: _Work) -> Array:
+    """Pᵢ = Ad_{g_{0i}} (m, 6, 6), in the swapped rows, from the bases in ``w.y`` (the first
+    8 m floats, after e^{iθ}: (cos θ, sin θ, 1, θ) of the parent and of the joint); the
+    array is ``w``'s. (``take`` into an ``out`` with mode "wrap": "raise" would buffer it;
+    the indices are in range.)"""
     # b_k(θ_λ(i)) b_l(θᵢ) (m, 1, 16) and P¹ᵢ = Ad_{g_{λ(λ(i)),i}} from them
-    parent_basis, own_basis = y.take(sm.pair_entries)
-    P = ((parent_basis * own_basis).reshape(m, 1, 16) @ sm.pair).reshape(m, 6, 6)
+    w.y.take(sm.pair_entries, out=w.bases, mode="wrap")
+    np.multiply(w.bases[0], w.bases[1], w.products_flat)
+    np.matmul(w.products, sm.pair, w.first_poses)
     # Pᵢ = Ad_{g_{0i}} = P_λ(i) Ad_{g_{λ(i),i}}, by doubling over the ancestry
-    for ancestor in sm.jumps:
-        P = P.take(ancestor, axis=0) @ P
+    P = w.poses[0]
+    for k, ancestor in enumerate(sm.jumps):
+        P.take(ancestor, axis=0, out=w.ancestor_poses[k], mode="wrap")
+        P = np.matmul(w.ancestor_poses[k], P, w.poses[k + 1])
     return P
 
 
-def _forces(sm: SmallModel, y: Array) -> Array:
-    """Y (n, n), Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij), from the bases
+def _forces(sm: SmallModel, w: _Work) -> Array:
+    """Y (n, n), Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij), from ``w.y``: the bases
     b = (cos θ, sin θ, 1, θ) of the parent and of the joint (m, 2, 4) and the rates R
-    (m, 12) of :class:`SmallModel`, flattened and joined (20 m,)."""
-    n, m = sm.n, sm.n + 1
-    P = _poses(sm, y)
+    (m, 12) of :class:`SmallModel`, flattened and joined (20 m,); the array is ``w``'s."""
+    _poses(sm, w)
     # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ (1 for the root); (S̃ θ̇, S̃ θ̈) (m, 12), (0, Ṽ̇₀) for the root
-    S = P.reshape(m * 36).take(sm.twist_entries)
-    S_rates = S * y[8 * m :].reshape(m, 12)
+    w.P_flat.take(sm.twist_entries, out=w.S, mode="wrap")
+    np.multiply(w.S, w.rates, w.S_rates)
     # Ṽ^s = Aᵀ (S̃ θ̇) and Aᵀ S̃ θ̈ + Ṽ̇₀ (rows 0 and 1 of X); Ṽ̇^s = that + Aᵀ ad_{V^s} S̃ θ̇
-    X = sm.descent.dot(S_rates).reshape(n, 2, 6)
-    V = X[:, 0]
-    ad_terms = np.matmul(V[:, :, None], S_rates[:n, None, :6]).reshape(n, 36).dot(sm.ad_table)
-    Vd = X[:, 1]
-    Vd += sm.descent_joints.dot(ad_terms)
+    sm.descent.dot(w.S_rates, w.X_flat)
+    np.matmul(w.V_columns, w.S_rates_rows, w.outer)
+    w.outer_flat.dot(sm.ad_table, w.ad_terms)
+    sm.descent_joints.dot(w.ad_terms, w.ad_sums)
+    np.add(w.Vd, w.ad_sums, w.Vd)
     # z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)] with the body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇)
-    P = P[:n]
-    z = np.empty((n, 48, 1))
-    body = np.matmul(X, P, out=z[:, :12, 0].reshape(n, 2, 6))
-    np.matmul(body[:, 0, :, None], body[:, 0, None, :], out=z[:, 12:, 0].reshape(n, 6, 6))
+    np.matmul(w.X, w.P_joints, w.body)
+    np.matmul(w.body_columns, w.body_rows, w.body_outer)
     # F̃ = force z; F̃^s = P F̃; Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij: F̃^s carried to every
     # ancestor)
-    F = (P @ (sm.force @ z)).reshape(n, 6)
-    return S[:n, :6].dot(F.T)
+    np.matmul(sm.force, w.z, w.F_body)
+    np.matmul(w.P_joints, w.F_body, w.F)
+    w.S_joints.dot(w.F_rows, w.Y)
+    return w.Y
