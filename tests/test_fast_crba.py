@@ -14,7 +14,7 @@ from notes_robots import ROBOTS_DIR
 from robotdata import example_robot_urdfs
 
 import urdfdyn
-from urdfdyn import dynamics, fast_crba, lagrangian
+from urdfdyn import dynamics, fast_crba, fast_small, lagrangian
 from urdfdyn.compare import random_states
 from urdfdyn.kinematics import ancestry
 from urdfdyn.spatial import adjoint, pose
@@ -143,6 +143,23 @@ def test_forward_dynamics_of_one_state(model):
         err = _relative_error(one, batched[k])
         assert err <= max(1e-10, 1e-15 * cond), (
             f"{model.name}: one-state forward dynamics differs by {err:.2e} at sample {k}"
+        )
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_one_state_bias_and_mass_matrix_share_the_poses(model):
+    """Forward dynamics of one state takes τ(q, q̇, 0) and M on one set of poses: each equal,
+    to the bit, to inverse dynamics at q̈ = 0 and to the mass matrix of that state."""
+    Vd0 = dynamics.base_acceleration(dynamics.GRAVITY)
+    q, qd, _ = random_states(model, 3, seed=14)
+    for k in range(len(q)):
+        bias, M = fast_small.bias_and_mass_matrix_one(model, q[k], qd[k], Vd0)
+        zero = np.zeros(model.nq)
+        assert np.array_equal(bias, urdfdyn.inverse_dynamics(model, q[k], qd[k], zero)), (
+            f"{model.name}: the bias of one state differs from inverse dynamics at qdd = 0"
+        )
+        assert np.array_equal(M, urdfdyn.mass_matrix(model, q[k])), (
+            f"{model.name}: M of one state differs from mass_matrix"
         )
 
 

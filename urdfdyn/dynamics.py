@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import SingularMassMatrixError, TrajectoryError
 from .fast import inverse_dynamics_aligned
-from .fast_small import inverse_dynamics_one, mass_matrix_one
+from .fast_small import bias_and_mass_matrix_one, inverse_dynamics_one
 from .kinematics import forward_pass
 from .model import Model
 from .spatial import Ad_inv_T_wrench, ad_T
@@ -212,20 +212,21 @@ def forward_dynamics(
 def _forward_dynamics_one_state(
     model: Model, q: Array, qd: Array, tau: Array, gravity: ArrayLike
 ) -> Array:
-    """qdd (nq,) for one state: the bias ID(q, qd, 0) and M from the low-latency paths
-    (:mod:`urdfdyn.fast_small`), then Cholesky (numpy's LAPACK on one small matrix beats
-    the batched row layout here)."""
+    """qdd (nq,) for one state: the bias ID(q, qd, 0) and M on one set of poses, from the
+    low-latency paths (:mod:`urdfdyn.fast_small`), then one LAPACK solve (on one small
+    matrix numpy beats the batched row layout here)."""
     if model.nq == 0:
         return np.zeros(0)
-    bias = inverse_dynamics(model, q, qd, np.zeros(model.nq), gravity=gravity)
-    M = mass_matrix_one(model, q)
-    assert M is not None, "a checked float64 state"
+    terms = bias_and_mass_matrix_one(model, q, qd, base_acceleration(gravity))
+    assert terms is not None, "a checked float64 state"
+    bias, M = terms
+    # Cholesky only tells M positive definite: numpy has no Cholesky solve (its triangular
+    # solves are LU solves), and one LU solve of M costs half of the two.
     try:
-        L = np.linalg.cholesky(M)
+        np.linalg.cholesky(M)
     except np.linalg.LinAlgError:
         raise _singular(model, M) from None
-    # L Lᵀ qdd = τ − b: forward, then back substitution.
-    return np.linalg.solve(L.T, np.linalg.solve(L, tau - bias))
+    return np.linalg.solve(M, tau - bias)
 
 
 def _forward_dynamics_reference(

@@ -5,7 +5,8 @@ calls: the Newton–Euler equations of SPEC §3 (Property 2 with composite inert
 of numpy calls does not grow with the number of joints (only the pose chain does, as log₂
 of the tree depth). :func:`urdfdyn.inverse_dynamics`, :func:`urdfdyn.mass_matrix` and
 :func:`urdfdyn.coriolis_matrix` take it for a single state, q of shape (nq,); forward
-dynamics of one state uses the first two.
+dynamics of one state takes the first two on one set of poses
+(:func:`bias_and_mass_matrix_one`).
 
 For one state the recursion of :mod:`urdfdyn.fast` costs a few hundred small numpy calls;
 here the same equations are sums over the ancestry, which are matrix products with the
@@ -237,6 +238,7 @@ class _Work:
         # x = (q, q̇, q̈, V̇₀, 1) -> y: the bases' complex entries (turns), then the rates
         self.x = np.empty(3 * nq + 7)
         self.finite = np.empty(3 * nq + 7, dtype=bool)
+        self.no_acceleration = np.zeros(nq)
         self.y = np.empty(20 * m)
         self.y_bases = self.y[: 8 * m]
         self.turns = self.y.view(np.complex128)[0 : 4 * m : 2]
@@ -347,20 +349,32 @@ def mass_matrix_one(model: Model, q: object) -> Array | None:
         return None
     if np.count_nonzero(np.isfinite(q)) < sm.nq:  # type: ignore[arg-type]
         return None
-    n = sm.n
-    S, inertia = _twists_and_inertias(sm, np.concatenate((q, _ONE)))  # type: ignore[arg-type]
-    # the composites: a sum over each subtree; Fⱼ = Ĩcⱼ S̃ⱼ and U_ij = A_ij S̃ᵢᵀ Fⱼ (i carrying j)
-    composite = sm.ancestry.dot(inertia.reshape(n, 36)).reshape(n, 6, 6)
-    F = (composite @ S.reshape(n, 6, 1)).reshape(n, 6)
-    U = sm.ancestry * S.dot(F.T)
-    # M_θ = U + Uᵀ − diag(U): the diagonal of U + Uᵀ is 2 U_ii, halved exactly
-    M = U + U.T
-    M.reshape(n * n)[:: n + 1] *= 0.5
-    if sm.coordinate is None:
-        return M
-    # M_q = Sᵀ M_θ S, symmetric to the bit
-    M = sm.coordinate.T.dot(M).dot(sm.coordinate)
-    return 0.5 * (M + M.T)
+    return _mass_matrix(sm, _poses_at(sm, np.concatenate((q, _ONE))))  # type: ignore[arg-type]
+
+
+def bias_and_mass_matrix_one(
+    model: Model, q: object, qd: object, base_acceleration: Array
+) -> tuple[Array, Array] | None:
+    """(τ(q, q̇, 0) (nq,), M(q) (nq, nq)) for one state q, qd, float64 arrays (nq,), and V̇₀
+    (6,), the two terms of forward dynamics, on one set of poses; each equal to the bit to
+    :func:`inverse_dynamics_one` at q̈ = 0 and :func:`mass_matrix_one`. None as they."""
+    sm = small_model(model)
+    one = (sm.nq,)
+    if not (
+        type(q) is type(qd) is np.ndarray
+        and q.shape == qd.shape == one  # type: ignore[attr-defined]
+        and q.dtype == qd.dtype == np.float64  # type: ignore[attr-defined]
+    ):
+        return None
+    w = _work(sm)
+    x = w.x
+    np.concatenate((q, qd, w.no_acceleration, base_acceleration, _ONE), out=x)  # type: ignore[arg-type]
+    if np.count_nonzero(np.isfinite(x, w.finite)) < len(x):
+        return None
+    x.dot(sm.state_map, w.y)
+    np.exp(w.turns, w.turns)
+    _forces(sm, w)
+    return w.Y_flat.dot(sm.coordinate_ancestry), _mass_matrix(sm, w.poses[-1])
 
 
 def coriolis_matrix_one(model: Model, q: object, qd: object) -> Array | None:
@@ -384,7 +398,7 @@ def coriolis_matrix_one(model: Model, q: object, qd: object) -> Array | None:
     if np.count_nonzero(np.isfinite(x)) < len(x):
         return None
     n, nq = sm.n, sm.nq
-    S, inertia = _twists_and_inertias(sm, x[: nq + 1])
+    S, inertia = _twists_and_inertias(sm, _poses_at(sm, x[: nq + 1]))
     theta_d = x[nq + 1 :] if sm.coordinate is None else sm.coordinate.dot(x[nq + 1 :])
     # body twists V = Aᵀ (S̃ θ̇), their ad̃ and Ṡⱼ = ad̃_{Vⱼ} S̃ⱼ
     V = sm.descent_joints.dot(S * theta_d.reshape(n, 1))
@@ -418,17 +432,40 @@ def coriolis_matrix_one(model: Model, q: object, qd: object) -> Array | None:
     return sm.coordinate.T.dot(C).dot(sm.coordinate)
 
 
-def _twists_and_inertias(sm: SmallModel, q_one: Array) -> tuple[Array, Array]:
-    """S̃ (n, 6) the joint twists and Ĩ = P M̃ Pᵀ (n, 6, 6) the body inertias in the root frame
-    (swapped rows), for q_one = (q, 1) (nq + 1,)."""
+def _mass_matrix(sm: SmallModel, P: Array) -> Array:
+    """M_q (nq, nq) from the poses P (m, 6, 6) of :func:`_poses` (see :func:`mass_matrix_one`)."""
     n = sm.n
-    # the bases (cos θ, sin θ, 1, θ) of every joint and its parent, then the poses Pᵢ
+    S, inertia = _twists_and_inertias(sm, P)
+    # the composites: a sum over each subtree; Fⱼ = Ĩcⱼ S̃ⱼ and U_ij = A_ij S̃ᵢᵀ Fⱼ (i carrying j)
+    composite = sm.ancestry.dot(inertia.reshape(n, 36)).reshape(n, 6, 6)
+    F = (composite @ S.reshape(n, 6, 1)).reshape(n, 6)
+    U = sm.ancestry * S.dot(F.T)
+    # M_θ = U + Uᵀ − diag(U): the diagonal of U + Uᵀ is 2 U_ii, halved exactly
+    M = U + U.T
+    M.reshape(n * n)[:: n + 1] *= 0.5
+    if sm.coordinate is None:
+        return M
+    # M_q = Sᵀ M_θ S, symmetric to the bit
+    M = sm.coordinate.T.dot(M).dot(sm.coordinate)
+    return 0.5 * (M + M.T)
+
+
+def _twists_and_inertias(sm: SmallModel, P: Array) -> tuple[Array, Array]:
+    """S̃ (n, 6) the joint twists and Ĩ = P M̃ Pᵀ (n, 6, 6) the body inertias in the root frame
+    (swapped rows), from the poses P (m, 6, 6) of :func:`_poses`."""
+    n = sm.n
+    P = P[:n]
+    S = P.reshape(n * 36).take(sm.joint_twist_entries).reshape(n, 6)
+    return S, P @ sm.inertia @ P.transpose(0, 2, 1)
+
+
+def _poses_at(sm: SmallModel, q_one: Array) -> Array:
+    """The poses of :func:`_poses` at q_one = (q, 1) (nq + 1,): the bases (cos θ, sin θ, 1,
+    θ) of every joint and its parent from q alone."""
     w = _work(sm)
     q_one.dot(sm.position_map, w.y_bases)
     np.exp(w.turns, w.turns)
-    P = _poses(sm, w)[:n]
-    S = P.reshape(n * 36).take(sm.joint_twist_entries).reshape(n, 6)
-    return S, P @ sm.inertia @ P.transpose(0, 2, 1)
+    return _poses(sm, w)
 
 
 def _poses(sm: SmallModel, w: _Work) -> Array:
