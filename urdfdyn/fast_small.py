@@ -278,6 +278,22 @@ class _Work:
         self.F_rows = self.F.reshape(n, 6).T
         self.Y = np.empty((n, n))
         self.Y_flat = self.Y.reshape(n * n)
+        # _twists_and_inertias and _mass_matrix: S̃ (n, 6), P M̃ and Ĩ = P M̃ Pᵀ (n, 6, 6), the
+        # composites Ĩc (n, 6, 6), Fⱼ = Ĩcⱼ S̃ⱼ (n, 6, 1), S̃ Fᵀ and U (n, n)
+        self.P_joints_T = self.P_joints.transpose(0, 2, 1)
+        self.P_joints_flat = self.P_joints.reshape(36 * n)
+        self.twists = np.empty((n, 6))
+        self.twists_flat = self.twists.reshape(6 * n)
+        self.twist_columns = self.twists.reshape(n, 6, 1)
+        self.P_inertia = np.empty((n, 6, 6))
+        self.inertia = np.empty((n, 6, 6))
+        self.inertia_flat = self.inertia.reshape(n, 36)
+        self.composite = np.empty((n, 6, 6))
+        self.composite_flat = self.composite.reshape(n, 36)
+        self.F_columns = np.empty((n, 6, 1))
+        self.F_columns_T = self.F_columns.reshape(n, 6).T
+        self.SF = np.empty((n, n))
+        self.U = np.empty((n, n))
 
 
 def _work(sm: SmallModel) -> _Work:
@@ -349,7 +365,9 @@ def mass_matrix_one(model: Model, q: object) -> Array | None:
         return None
     if np.count_nonzero(np.isfinite(q)) < sm.nq:  # type: ignore[arg-type]
         return None
-    return _mass_matrix(sm, _poses_at(sm, np.concatenate((q, _ONE))))  # type: ignore[arg-type]
+    w = _work(sm)
+    _poses_at(sm, w, np.concatenate((q, _ONE)))  # type: ignore[arg-type]
+    return _mass_matrix(sm, w)
 
 
 def bias_and_mass_matrix_one(
@@ -374,7 +392,7 @@ def bias_and_mass_matrix_one(
     x.dot(sm.state_map, w.y)
     np.exp(w.turns, w.turns)
     _forces(sm, w)
-    return w.Y_flat.dot(sm.coordinate_ancestry), _mass_matrix(sm, w.poses[-1])
+    return w.Y_flat.dot(sm.coordinate_ancestry), _mass_matrix(sm, w)
 
 
 def coriolis_matrix_one(model: Model, q: object, qd: object) -> Array | None:
@@ -398,7 +416,9 @@ def coriolis_matrix_one(model: Model, q: object, qd: object) -> Array | None:
     if np.count_nonzero(np.isfinite(x)) < len(x):
         return None
     n, nq = sm.n, sm.nq
-    S, inertia = _twists_and_inertias(sm, _poses_at(sm, x[: nq + 1]))
+    w = _work(sm)
+    _poses_at(sm, w, x[: nq + 1])
+    S, inertia = _twists_and_inertias(sm, w)
     theta_d = x[nq + 1 :] if sm.coordinate is None else sm.coordinate.dot(x[nq + 1 :])
     # body twists V = Aᵀ (S̃ θ̇), their ad̃ and Ṡⱼ = ad̃_{Vⱼ} S̃ⱼ
     V = sm.descent_joints.dot(S * theta_d.reshape(n, 1))
@@ -432,14 +452,15 @@ def coriolis_matrix_one(model: Model, q: object, qd: object) -> Array | None:
     return sm.coordinate.T.dot(C).dot(sm.coordinate)
 
 
-def _mass_matrix(sm: SmallModel, P: Array) -> Array:
-    """M_q (nq, nq) from the poses P (m, 6, 6) of :func:`_poses` (see :func:`mass_matrix_one`)."""
+def _mass_matrix(sm: SmallModel, w: _Work) -> Array:
+    """M_q (nq, nq) from the poses in ``w`` (see :func:`mass_matrix_one`); a fresh array."""
     n = sm.n
-    S, inertia = _twists_and_inertias(sm, P)
+    S, _ = _twists_and_inertias(sm, w)
     # the composites: a sum over each subtree; Fⱼ = Ĩcⱼ S̃ⱼ and U_ij = A_ij S̃ᵢᵀ Fⱼ (i carrying j)
-    composite = sm.ancestry.dot(inertia.reshape(n, 36)).reshape(n, 6, 6)
-    F = (composite @ S.reshape(n, 6, 1)).reshape(n, 6)
-    U = sm.ancestry * S.dot(F.T)
+    sm.ancestry.dot(w.inertia_flat, w.composite_flat)
+    np.matmul(w.composite, w.twist_columns, w.F_columns)
+    S.dot(w.F_columns_T, w.SF)
+    U = np.multiply(sm.ancestry, w.SF, w.U)
     # M_θ = U + Uᵀ − diag(U): the diagonal of U + Uᵀ is 2 U_ii, halved exactly
     M = U + U.T
     M.reshape(n * n)[:: n + 1] *= 0.5
@@ -450,22 +471,21 @@ def _mass_matrix(sm: SmallModel, P: Array) -> Array:
     return 0.5 * (M + M.T)
 
 
-def _twists_and_inertias(sm: SmallModel, P: Array) -> tuple[Array, Array]:
+def _twists_and_inertias(sm: SmallModel, w: _Work) -> tuple[Array, Array]:
     """S̃ (n, 6) the joint twists and Ĩ = P M̃ Pᵀ (n, 6, 6) the body inertias in the root frame
-    (swapped rows), from the poses P (m, 6, 6) of :func:`_poses`."""
-    n = sm.n
-    P = P[:n]
-    S = P.reshape(n * 36).take(sm.joint_twist_entries).reshape(n, 6)
-    return S, P @ sm.inertia @ P.transpose(0, 2, 1)
+    (swapped rows), from the poses in ``w``; the arrays are ``w``'s."""
+    w.P_joints_flat.take(sm.joint_twist_entries, out=w.twists_flat, mode="wrap")
+    np.matmul(w.P_joints, sm.inertia, w.P_inertia)
+    np.matmul(w.P_inertia, w.P_joints_T, w.inertia)
+    return w.twists, w.inertia
 
 
-def _poses_at(sm: SmallModel, q_one: Array) -> Array:
-    """The poses of :func:`_poses` at q_one = (q, 1) (nq + 1,): the bases (cos θ, sin θ, 1,
-    θ) of every joint and its parent from q alone."""
-    w = _work(sm)
+def _poses_at(sm: SmallModel, w: _Work, q_one: Array) -> None:
+    """The poses of :func:`_poses` in ``w`` at q_one = (q, 1) (nq + 1,): the bases
+    (cos θ, sin θ, 1, θ) of every joint and its parent from q alone."""
     q_one.dot(sm.position_map, w.y_bases)
     np.exp(w.turns, w.turns)
-    return _poses(sm, w)
+    _poses(sm, w)
 
 
 def _poses(sm: SmallModel, w: _Work) -> Array:
