@@ -284,6 +284,7 @@ class _Work:
         self.P_joints_flat = self.P_joints.reshape(36 * n)
         self.twists = np.empty((n, 6))
         self.twists_flat = self.twists.reshape(6 * n)
+        self.twist_rows = self.twists.reshape(n, 1, 6)
         self.twist_columns = self.twists.reshape(n, 6, 1)
         self.P_inertia = np.empty((n, 6, 6))
         self.inertia = np.empty((n, 6, 6))
@@ -294,6 +295,41 @@ class _Work:
         self.F_columns_T = self.F_columns.reshape(n, 6).T
         self.SF = np.empty((n, n))
         self.U = np.empty((n, n))
+        # coriolis_matrix_one: S̃ θ̇ and V (n, 6); ad̃_V (n, 6, 6); [Ṡ, S̃] (n, 6, 2); per body
+        # [Ĩ ad̃_V | Ĩ | h] (n, 78) and their composites; Bc (n, 6, 6); Ic [Ṡ, S̃], Bc S̃ (n, 6, 1),
+        # S̃ᵀ Bc (n, 1, 6), F (n, 6); the products of twists with F, P and G (n, n)
+        self.S_rate = np.empty((n, 6))
+        self.V = np.empty((n, 6))
+        self.V_columns_C = self.V.reshape(n, 6, 1)
+        self.ad_V = np.empty((n, 6, 6))
+        self.ad_V_flat = self.ad_V.reshape(n, 36)
+        self.twist_pairs = np.empty((n, 6, 2))
+        self.S_d_columns = self.twist_pairs[:, :, 0:1]
+        self.S_d = self.twist_pairs[:, :, 0]
+        self.S_copy = self.twist_pairs[:, :, 1]
+        self.body_terms = np.empty((n, 78))
+        self.I_ad_body = self.body_terms[:, :36].reshape(n, 6, 6)
+        self.I_body = self.body_terms[:, 36:72]
+        self.h_body = self.body_terms[:, 72:].reshape(n, 6, 1)
+        self.body_composites = np.empty((n, 78))
+        self.I_ad = self.body_composites[:, :36].reshape(n, 6, 6)
+        self.I_ad_T = self.I_ad.transpose(0, 2, 1)
+        self.Ic = self.body_composites[:, 36:72].reshape(n, 6, 6)
+        self.hc = self.body_composites[:, 72:]
+        self.Bc = np.empty((n, 6, 6))
+        self.Bc_flat = self.Bc.reshape(n, 36)
+        self.IcS = np.empty((n, 6, 2))
+        self.IcS_d = self.IcS[:, :, 0]
+        self.IcS_rows = self.IcS[:, :, 1].T
+        self.BcS = np.empty((n, 6, 1))
+        self.BcS_flat = self.BcS.reshape(n, 6)
+        self.G = np.empty((n, 1, 6))
+        self.G_rows = self.G.reshape(n, 6).T
+        self.F_C = np.empty((n, 6))
+        self.F_C_rows = self.F_C.T
+        self.U_C = np.empty((n, n))
+        self.W_P = np.empty((n, n))
+        self.W_G = np.empty((n, n))
 
 
 def _work(sm: SmallModel) -> _Work:
@@ -421,30 +457,34 @@ def coriolis_matrix_one(model: Model, q: object, qd: object) -> Array | None:
     S, inertia = _twists_and_inertias(sm, w)
     theta_d = x[nq + 1 :] if sm.coordinate is None else sm.coordinate.dot(x[nq + 1 :])
     # body twists V = Aᵀ (S̃ θ̇), their ad̃ and Ṡⱼ = ad̃_{Vⱼ} S̃ⱼ
-    V = sm.descent_joints.dot(S * theta_d.reshape(n, 1))
-    ad_V = V.dot(sm.ad_matrix).reshape(n, 6, 6)
-    S_d = (ad_V @ S.reshape(n, 6, 1)).reshape(n, 6)
+    np.multiply(S, theta_d.reshape(n, 1), w.S_rate)
+    sm.descent_joints.dot(w.S_rate, w.V)
+    w.V.dot(sm.ad_matrix, w.ad_V_flat)
+    np.matmul(w.ad_V, w.twist_columns, w.S_d_columns)
+    np.copyto(w.S_copy, S)
     # per body Ĩ, Ĩ ad̃_V, h = Ĩ V, then their sums over each subtree
-    body = np.empty((n, 78))
-    np.matmul(inertia, ad_V, out=body[:, :36].reshape(n, 6, 6))
-    body[:, 36:72] = inertia.reshape(n, 36)
-    np.matmul(inertia, V.reshape(n, 6, 1), out=body[:, 72:].reshape(n, 6, 1))
-    composite = sm.ancestry.dot(body)
-    I_ad = composite[:, :36].reshape(n, 6, 6)
-    Ic = composite[:, 36:72].reshape(n, 6, 6)
+    np.matmul(inertia, w.ad_V, w.I_ad_body)
+    np.copyto(w.I_body, w.inertia_flat)
+    np.matmul(inertia, w.V_columns_C, w.h_body)
+    sm.ancestry.dot(w.body_terms, w.body_composites)
     # Bc = ½ (İc + X̃(hc)), İc = −(Ic ad + (Ic ad)ᵀ) summed
-    Bc = composite[:, 72:].dot(sm.momentum_matrix).reshape(n, 6, 6)
-    Bc -= I_ad
-    Bc -= I_ad.transpose(0, 2, 1)
-    Bc *= 0.5
+    w.hc.dot(sm.momentum_matrix, w.Bc_flat)
+    Bc = w.Bc
+    np.subtract(Bc, w.I_ad, Bc)
+    np.subtract(Bc, w.I_ad_T, Bc)
+    np.multiply(Bc, 0.5, Bc)
     # F = Ic Ṡ + Bc S̃, P = Ic S̃, G = Bcᵀ S̃
-    twists = np.stack((S_d, S), axis=2)  # (n, 6, 2)
-    IcS = Ic @ twists
-    F = IcS[:, :, 0] + (Bc @ S.reshape(n, 6, 1)).reshape(n, 6)
-    G = (S.reshape(n, 1, 6) @ Bc).reshape(n, 6)
+    np.matmul(w.Ic, w.twist_pairs, w.IcS)
+    np.matmul(Bc, w.twist_columns, w.BcS)
+    np.add(w.IcS_d, w.BcS_flat, w.F_C)
+    np.matmul(w.twist_rows, Bc, w.G)
     # U_ij = S̃ᵢ · Fⱼ (C_ij), W_ij = Ṡᵢ · Pⱼ + S̃ᵢ · Gⱼ (C_ji), for i carrying j
-    U = sm.ancestry * S.dot(F.T)
-    W = sm.ancestry * (S_d.dot(IcS[:, :, 1].T) + S.dot(G.T))
+    S.dot(w.F_C_rows, w.U_C)
+    U = np.multiply(sm.ancestry, w.U_C, w.U_C)
+    w.S_d.dot(w.IcS_rows, w.W_P)
+    S.dot(w.G_rows, w.W_G)
+    np.add(w.W_P, w.W_G, w.W_P)
+    W = np.multiply(sm.ancestry, w.W_P, w.W_P)
     C = U + W.T
     C.reshape(n * n)[:: n + 1] -= U.reshape(n * n)[:: n + 1]
     if sm.coordinate is None:
