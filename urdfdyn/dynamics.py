@@ -190,10 +190,20 @@ def forward_dynamics(
     :class:`~urdfdyn.errors.SingularMassMatrixError` when M is not positive definite."""
     from .fast_crba import forward_dynamics_aligned
 
+    if tool_wrenches is None:
+        # One state, float64 arrays (nq,) (a simulator's stage): the bias and M from the
+        # low-latency paths. (None for other inputs or a non-finite entry: batch_states below
+        # converts them or names the entry.)
+        qdd = _forward_dynamics_one_state(model, q, qd, tau, gravity)
+        if qdd is not None:
+            return qdd
     q, qd, tau = batch_states(model, q=q, qd=qd, tau=tau)
     if q.ndim == 1 and tool_wrenches is None:
-        # One state (a simulator's stage): the bias and M from the low-latency paths.
-        return _forward_dynamics_one_state(model, q, qd, tau, gravity)
+        if model.nq == 0:
+            return np.zeros(0)
+        qdd = _forward_dynamics_one_state(model, q, qd, tau, gravity)
+        assert qdd is not None, "a checked float64 state"
+        return qdd
     bias = inverse_dynamics(
         model, q, qd, np.zeros_like(q), gravity=gravity, tool_wrenches=tool_wrenches
     )
@@ -210,15 +220,23 @@ def forward_dynamics(
 
 
 def _forward_dynamics_one_state(
-    model: Model, q: Array, qd: Array, tau: Array, gravity: ArrayLike
-) -> Array:
-    """qdd (nq,) for one state: the bias ID(q, qd, 0) and M on one set of poses, from the
-    low-latency paths (:mod:`urdfdyn.fast_small`), then one LAPACK solve (on one small
-    matrix numpy beats the batched row layout here)."""
-    if model.nq == 0:
-        return np.zeros(0)
+    model: Model, q: object, qd: object, tau: object, gravity: ArrayLike
+) -> Array | None:
+    """qdd (nq,) for one state q, qd, tau: float64 arrays (nq,), nq > 0; None when the state
+    is not that or an entry is not finite. The bias ID(q, qd, 0) and M on one set of poses,
+    from the low-latency paths (:mod:`urdfdyn.fast_small`), then one LAPACK solve (on one
+    small matrix numpy beats the batched row layout here)."""
+    if not (
+        model.nq
+        and type(tau) is np.ndarray
+        and tau.shape == (model.nq,)  # type: ignore[attr-defined]
+        and tau.dtype == np.float64  # type: ignore[attr-defined]
+        and np.count_nonzero(np.isfinite(tau)) == model.nq  # type: ignore[call-overload]
+    ):
+        return None
     terms = bias_and_mass_matrix_one(model, q, qd, base_acceleration(gravity))
-    assert terms is not None, "a checked float64 state"
+    if terms is None:
+        return None
     bias, M = terms
     # Cholesky only tells M positive definite: numpy has no Cholesky solve (its triangular
     # solves are LU solves), and one LU solve of M costs half of the two.
@@ -226,7 +244,7 @@ def _forward_dynamics_one_state(
         np.linalg.cholesky(M)
     except np.linalg.LinAlgError:
         raise _singular(model, M) from None
-    return np.linalg.solve(M, tau - bias)
+    return np.linalg.solve(M, tau - bias)  # type: ignore[operator]
 
 
 def _forward_dynamics_reference(
