@@ -470,20 +470,23 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
     steps: list[Callable[[], object]] = []
     theta, rates = ws.theta[:, :B], ws.rates[..., :B]
     # cos θ, sin θ from t = tan(θ/2), one vectorized transcendental instead of two:
-    # w = 2 / (1 + t²), sin θ = t w, cos θ = w − 1 (t and w in place in the sin and cos rows)
+    # w = 2 / (1 + t²), sin θ = t w, cos θ = w − 1 (t and w in place in the sin and cos rows),
+    # on the rows lo..hi−1 from the first revolute joint to the last (only turns read them)
+    turns = np.flatnonzero(am.revolute)
+    lo, hi = (int(turns[0]), int(turns[-1]) + 1) if len(turns) else (0, 0)
     s_j, c = ws.s_j[..., :B], ws.c[:, :B]
-    s = s_j[:, 0, 0]
+    s, c_turns = s_j[lo:hi, 0, 0], c[lo:hi]
     steps += [
-        partial(np.multiply, theta, 0.5, s),
+        partial(np.multiply, theta[lo:hi], 0.5, s),
         partial(np.tan, s, s),
-        partial(np.multiply, s, s, c),
-        partial(np.add, c, 1.0, c),
-        partial(np.divide, 2.0, c, c),
-        partial(np.multiply, s, c, s),
-        partial(np.subtract, c, 1.0, c),
+        partial(np.multiply, s, s, c_turns),
+        partial(np.add, c_turns, 1.0, c_turns),
+        partial(np.divide, 2.0, c_turns, c_turns),
+        partial(np.multiply, s, c_turns, s),
+        partial(np.subtract, c_turns, 1.0, c_turns),
     ]
     # (s, −s) for the rotations' J P terms, (θ̇, −θ̇) for the bias term
-    steps.append(partial(np.negative, s, s_j[:, 1, 0]))
+    steps.append(partial(np.negative, s, s_j[lo:hi, 1, 0]))
     steps.append(partial(np.negative, rates[:, 1], rates[:, 2]))
     rates_j = rates[:, 1:3, None]
     blocks, F, t, r = ws.blocks[..., :B], ws.F[:, :B], ws.t[..., :B], ws.r[..., :B]
