@@ -347,24 +347,39 @@ def inverse_dynamics_one(
     state is not that or an entry is not finite: the caller's batch_states then converts it
     or names the bad entry."""
     sm = small_model(model)
+    if not _is_one_state(sm, q, qd, qdd):
+        return None
+    w = _work(sm)
+    if not _state_forces(sm, w, q, qd, qdd, base_acceleration):  # type: ignore[arg-type]
+        return None
+    # τ_q = Σ_ij A_ij S_ik Y_ij
+    return w.Y_flat.dot(sm.coordinate_ancestry)
+
+
+def _is_one_state(sm: SmallModel, q: object, qd: object, qdd: object) -> bool:
+    """Whether q, qd, qdd are float64 arrays (nq,): a state of the few-call paths."""
     one = (sm.nq,)
-    if not (
+    return (
         type(q) is type(qd) is type(qdd) is np.ndarray
         and q.shape == qd.shape == qdd.shape == one  # type: ignore[attr-defined]
         and q.dtype == qd.dtype == qdd.dtype == np.float64  # type: ignore[attr-defined]
-    ):
-        return None
-    w = _work(sm)
-    x = np.concatenate((q, qd, qdd, base_acceleration, _ONE), out=w.x)  # type: ignore[arg-type]
+    )
+
+
+def _state_forces(
+    sm: SmallModel, w: _Work, q: Array, qd: Array, qdd: Array, base_acceleration: Array
+) -> bool:
+    """Y (``w.Y``, see :func:`_forces`) at the state q, qd, qdd (nq,) and V̇₀ (6,), the poses
+    in ``w`` with it; False (and nothing computed) when an entry is not finite."""
+    x = np.concatenate((q, qd, qdd, base_acceleration, _ONE), out=w.x)
     if np.count_nonzero(np.isfinite(x, w.finite)) < len(x):
-        return None
+        return False
     # per joint (iθ_λ, 1 + iθ_λ, iθ, 1 + iθ) as complex numbers, then the rates;
     # e^{iθ} = cos θ + i sin θ in place
     x.dot(sm.state_map, w.y)
     np.exp(w.turns, w.turns)
-    # τ_q = Σ_ij A_ij S_ik Y_ij
     _forces(sm, w)
-    return w.Y_flat.dot(sm.coordinate_ancestry)
+    return True
 
 
 def joint_forces_small(
@@ -413,21 +428,11 @@ def bias_and_mass_matrix_one(
     (6,), the two terms of forward dynamics, on one set of poses; each equal to the bit to
     :func:`inverse_dynamics_one` at q̈ = 0 and :func:`mass_matrix_one`. None as they."""
     sm = small_model(model)
-    one = (sm.nq,)
-    if not (
-        type(q) is type(qd) is np.ndarray
-        and q.shape == qd.shape == one  # type: ignore[attr-defined]
-        and q.dtype == qd.dtype == np.float64  # type: ignore[attr-defined]
-    ):
+    if not _is_one_state(sm, q, qd, qd):
         return None
     w = _work(sm)
-    x = w.x
-    np.concatenate((q, qd, w.no_acceleration, base_acceleration, _ONE), out=x)  # type: ignore[arg-type]
-    if np.count_nonzero(np.isfinite(x, w.finite)) < len(x):
+    if not _state_forces(sm, w, q, qd, w.no_acceleration, base_acceleration):  # type: ignore[arg-type]
         return None
-    x.dot(sm.state_map, w.y)
-    np.exp(w.turns, w.turns)
-    _forces(sm, w)
     return w.Y_flat.dot(sm.coordinate_ancestry), _mass_matrix(sm, w)
 
 
@@ -441,12 +446,7 @@ def coriolis_matrix_one(model: Model, q: object, qd: object) -> Array | None:
     Bc = ½ (İc + X̃(hc)); Fⱼ = Icⱼ Ṡⱼ + Bcⱼ S̃ⱼ, Pⱼ = Icⱼ S̃ⱼ, Gⱼ = Bcⱼᵀ S̃ⱼ; for i carrying j
     C_ij = S̃ᵢ · Fⱼ and C_ji = Ṡᵢ · Pⱼ + S̃ᵢ · Gⱼ; C_q = Sᵀ C_θ S."""
     sm = small_model(model)
-    one = (sm.nq,)
-    if not (
-        type(q) is type(qd) is np.ndarray
-        and q.shape == qd.shape == one  # type: ignore[attr-defined]
-        and q.dtype == qd.dtype == np.float64  # type: ignore[attr-defined]
-    ):
+    if not _is_one_state(sm, q, qd, qd):
         return None
     x = np.concatenate((q, _ONE, qd))  # type: ignore[arg-type]
     if np.count_nonzero(np.isfinite(x)) < len(x):
