@@ -9,12 +9,12 @@
 
 from __future__ import annotations
 
-import concurrent.futures
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
+from reuse import check_alone_then_in_two_threads
 from robotdata import example_robot_urdfs
 
 import urdfdyn
@@ -288,11 +288,7 @@ def test_working_arrays_and_bound_steps_kept_between_calls(erd_dir):
         tau = urdfdyn.inverse_dynamics(model, q, qd, qdd)
         assert np.array_equal(tau, fresh), f"{model.name}: τ at N = {len(q)} after reuse"
 
-    for call in calls + calls:
-        check(*call)
-    with concurrent.futures.ThreadPoolExecutor(2) as pool:
-        for result in [pool.submit(check, *call) for call in calls * 5]:
-            result.result()
+    check_alone_then_in_two_threads(check, calls, repeats=5)
 
 
 def test_one_state_work_arrays_kept_per_thread(erd_dir):
@@ -326,11 +322,7 @@ def test_one_state_work_arrays_kept_per_thread(erd_dir):
         for name, again, first in zip(names, results(model, q, qd, qdd), fresh, strict=True):
             assert np.array_equal(again, first), f"{model.name}: {name} of one state after reuse"
 
-    for call in calls + calls:
-        check(*call)
-    with concurrent.futures.ThreadPoolExecutor(2) as pool:
-        for result in [pool.submit(check, *call) for call in calls * 20]:
-            result.result()
+    check_alone_then_in_two_threads(check, calls, repeats=20)
     for model, *_, fresh, copies in calls:
         for name, kept, copy in zip(("tau", "M", "C", "joint forces"), fresh, copies, strict=True):
             assert np.array_equal(kept, copy), f"{model.name}: a returned {name} was overwritten"

@@ -4,13 +4,13 @@ dynamics._forward_dynamics_reference)."""
 
 from __future__ import annotations
 
-import concurrent.futures
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 from notes_robots import ROBOTS_DIR
+from reuse import check_alone_then_in_two_threads
 from robotdata import example_robot_urdfs
 
 import urdfdyn
@@ -362,11 +362,7 @@ def test_working_arrays_kept_between_calls(erd_dir):
     def check(model, q, qd, tau):
         _check_against_references(model, q, qd, tau, "after reuse")
 
-    for call in calls + calls:
-        check(*call)
-    with concurrent.futures.ThreadPoolExecutor(2) as pool:
-        for result in [pool.submit(check, *call) for call in calls * 2]:
-            result.result()
+    check_alone_then_in_two_threads(check, calls, repeats=2)
 
 
 @pytest.mark.parametrize("model", MODELS)
