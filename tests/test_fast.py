@@ -326,3 +326,19 @@ def test_one_state_work_arrays_kept_per_thread(erd_dir):
     for model, *_, fresh, copies in calls:
         for name, kept, copy in zip(("tau", "M", "C", "joint forces"), fresh, copies, strict=True):
             assert np.array_equal(kept, copy), f"{model.name}: a returned {name} was overwritten"
+
+
+def test_one_state_coriolis_arrays_only_for_its_callers(erd_dir):
+    # The Coriolis matrix's work arrays (fast_small._CoriolisWork) are made on its first call:
+    # a caller of τ, M and forward dynamics only does not hold them.
+    model = _dispatch_models(erd_dir)[1]
+    q, qd, qdd = (x[0] for x in random_states(model, 1, seed=3))
+    per_thread = vars(fast_small.small_model(model).per_thread)
+    per_thread.clear()
+    urdfdyn.inverse_dynamics(model, q, qd, qdd)
+    urdfdyn.mass_matrix(model, q)
+    urdfdyn.forward_dynamics(model, q, qd, urdfdyn.inverse_dynamics(model, q, qd, qdd))
+    assert per_thread["work"].coriolis is None, "Coriolis arrays made without a Coriolis call"
+    C = urdfdyn.coriolis_matrix(model, q, qd)
+    assert per_thread["work"].coriolis is not None, "the Coriolis call kept no arrays"
+    assert np.array_equal(urdfdyn.coriolis_matrix(model, q, qd), C), "C of one state again"

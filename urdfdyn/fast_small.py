@@ -295,12 +295,27 @@ class _Work:
         self.F_columns_T = self.F_columns.reshape(n, 6).T
         self.SF = np.empty((n, n))
         self.U = np.empty((n, n))
-        # coriolis_matrix_one: S̃ θ̇ and V (n, 6); ad̃_V (n, 6, 6); [Ṡ, S̃] (n, 6, 2); per body
+        self.coriolis: _CoriolisWork | None = None
+        """The Coriolis matrix's arrays, made on its first call (:func:`_coriolis_work`)."""
+
+
+class _CoriolisWork:
+    """The arrays of :func:`coriolis_matrix_one` beyond those of :class:`_Work` (made only
+    for callers of the Coriolis matrix), with their views bound once."""
+
+    def __init__(self, sm: SmallModel) -> None:
+        n, nq = sm.n, sm.nq
+        # x = (q, 1, q̇) and whether its entries are finite
+        self.x = np.empty(2 * nq + 1)
+        self.finite = np.empty(2 * nq + 1, dtype=bool)
+        self.q_one = self.x[: nq + 1]
+        self.qd = self.x[nq + 1 :]
+        # S̃ θ̇ and V (n, 6); ad̃_V (n, 6, 6); [Ṡ, S̃] (n, 6, 2); per body
         # [Ĩ ad̃_V | Ĩ | h] (n, 78) and their composites; Bc (n, 6, 6); Ic [Ṡ, S̃], Bc S̃ (n, 6, 1),
         # S̃ᵀ Bc (n, 1, 6), F (n, 6); the products of twists with F, P and G (n, n)
         self.S_rate = np.empty((n, 6))
         self.V = np.empty((n, 6))
-        self.V_columns_C = self.V.reshape(n, 6, 1)
+        self.V_columns = self.V.reshape(n, 6, 1)
         self.ad_V = np.empty((n, 6, 6))
         self.ad_V_flat = self.ad_V.reshape(n, 36)
         self.twist_pairs = np.empty((n, 6, 2))
@@ -325,9 +340,9 @@ class _Work:
         self.BcS_flat = self.BcS.reshape(n, 6)
         self.G = np.empty((n, 1, 6))
         self.G_rows = self.G.reshape(n, 6).T
-        self.F_C = np.empty((n, 6))
-        self.F_C_rows = self.F_C.T
-        self.U_C = np.empty((n, n))
+        self.F = np.empty((n, 6))
+        self.F_rows = self.F.T
+        self.U = np.empty((n, n))
         self.W_P = np.empty((n, n))
         self.W_G = np.empty((n, n))
 
@@ -338,6 +353,13 @@ def _work(sm: SmallModel) -> _Work:
     if work is None:
         work = sm.per_thread.work = _Work(sm)
     return work
+
+
+def _coriolis_work(sm: SmallModel, w: _Work) -> _CoriolisWork:
+    """The :class:`_CoriolisWork` that goes with ``w`` (made on first use)."""
+    if w.coriolis is None:
+        w.coriolis = _CoriolisWork(sm)
+    return w.coriolis
 
 
 def inverse_dynamics_one(
@@ -448,43 +470,44 @@ def coriolis_matrix_one(model: Model, q: object, qd: object) -> Array | None:
     sm = small_model(model)
     if not _is_one_state(sm, q, qd, qd):
         return None
-    x = np.concatenate((q, _ONE, qd))  # type: ignore[arg-type]
-    if np.count_nonzero(np.isfinite(x)) < len(x):
-        return None
-    n, nq = sm.n, sm.nq
+    n = sm.n
     w = _work(sm)
-    _poses_at(sm, w, x[: nq + 1])
+    c = _coriolis_work(sm, w)
+    x = np.concatenate((q, _ONE, qd), out=c.x)  # type: ignore[arg-type]
+    if np.count_nonzero(np.isfinite(x, c.finite)) < len(x):
+        return None
+    _poses_at(sm, w, c.q_one)
     S, inertia = _twists_and_inertias(sm, w)
-    theta_d = x[nq + 1 :] if sm.coordinate is None else sm.coordinate.dot(x[nq + 1 :])
+    theta_d = c.qd if sm.coordinate is None else sm.coordinate.dot(c.qd)
     # body twists V = Aᵀ (S̃ θ̇), their ad̃ and Ṡⱼ = ad̃_{Vⱼ} S̃ⱼ
-    np.multiply(S, theta_d.reshape(n, 1), w.S_rate)
-    sm.descent_joints.dot(w.S_rate, w.V)
-    w.V.dot(sm.ad_matrix, w.ad_V_flat)
-    np.matmul(w.ad_V, w.twist_columns, w.S_d_columns)
-    np.copyto(w.S_copy, S)
+    np.multiply(S, theta_d.reshape(n, 1), c.S_rate)
+    sm.descent_joints.dot(c.S_rate, c.V)
+    c.V.dot(sm.ad_matrix, c.ad_V_flat)
+    np.matmul(c.ad_V, w.twist_columns, c.S_d_columns)
+    np.copyto(c.S_copy, S)
     # per body Ĩ, Ĩ ad̃_V, h = Ĩ V, then their sums over each subtree
-    np.matmul(inertia, w.ad_V, w.I_ad_body)
-    np.copyto(w.I_body, w.inertia_flat)
-    np.matmul(inertia, w.V_columns_C, w.h_body)
-    sm.ancestry.dot(w.body_terms, w.body_composites)
+    np.matmul(inertia, c.ad_V, c.I_ad_body)
+    np.copyto(c.I_body, w.inertia_flat)
+    np.matmul(inertia, c.V_columns, c.h_body)
+    sm.ancestry.dot(c.body_terms, c.body_composites)
     # Bc = ½ (İc + X̃(hc)), İc = −(Ic ad + (Ic ad)ᵀ) summed
-    w.hc.dot(sm.momentum_matrix, w.Bc_flat)
-    Bc = w.Bc
-    np.subtract(Bc, w.I_ad, Bc)
-    np.subtract(Bc, w.I_ad_T, Bc)
+    c.hc.dot(sm.momentum_matrix, c.Bc_flat)
+    Bc = c.Bc
+    np.subtract(Bc, c.I_ad, Bc)
+    np.subtract(Bc, c.I_ad_T, Bc)
     np.multiply(Bc, 0.5, Bc)
     # F = Ic Ṡ + Bc S̃, P = Ic S̃, G = Bcᵀ S̃
-    np.matmul(w.Ic, w.twist_pairs, w.IcS)
-    np.matmul(Bc, w.twist_columns, w.BcS)
-    np.add(w.IcS_d, w.BcS_flat, w.F_C)
-    np.matmul(w.twist_rows, Bc, w.G)
+    np.matmul(c.Ic, c.twist_pairs, c.IcS)
+    np.matmul(Bc, w.twist_columns, c.BcS)
+    np.add(c.IcS_d, c.BcS_flat, c.F)
+    np.matmul(w.twist_rows, Bc, c.G)
     # U_ij = S̃ᵢ · Fⱼ (C_ij), W_ij = Ṡᵢ · Pⱼ + S̃ᵢ · Gⱼ (C_ji), for i carrying j
-    S.dot(w.F_C_rows, w.U_C)
-    U = np.multiply(sm.ancestry, w.U_C, w.U_C)
-    w.S_d.dot(w.IcS_rows, w.W_P)
-    S.dot(w.G_rows, w.W_G)
-    np.add(w.W_P, w.W_G, w.W_P)
-    W = np.multiply(sm.ancestry, w.W_P, w.W_P)
+    S.dot(c.F_rows, c.U)
+    U = np.multiply(sm.ancestry, c.U, c.U)
+    c.S_d.dot(c.IcS_rows, c.W_P)
+    S.dot(c.G_rows, c.W_G)
+    np.add(c.W_P, c.W_G, c.W_P)
+    W = np.multiply(sm.ancestry, c.W_P, c.W_P)
     C = U + W.T
     C.reshape(n * n)[:: n + 1] -= U.reshape(n * n)[:: n + 1]
     if sm.coordinate is None:
