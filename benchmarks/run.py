@@ -215,14 +215,28 @@ def throughput(table: Table, cfg: dict, robots: dict[str, Robot]) -> None:
                 crba(pm, pd, a)
 
         # The floor of any code that returns M: a fresh (N, nq, nq) float64 array, each
-        # entry written once (Pinocchio's loop keeps only the last sample's M).
+        # entry written once (Pinocchio's loop drops each sample's M).
         def result_m(shape=(n, rob.model.nq, rob.model.nq)):
             np.empty(shape).fill(1.0)
 
-        t = interleaved({"ud": ud_m, "loop": loop_m, "result": result_m}, reps)
+        # For information, not the target: the loop keeping every sample's M, as a user of
+        # the trajectory's M would (each pin.crba call returns a fresh (nq, nq) copy).
+        def keep_m(rob=rob, Ql=Ql, shape=(n, rob.model.nq, rob.model.nq)):
+            crba, pm, pd = pin.crba, rob.pm, rob.pd
+            out = np.empty(shape)
+            for k, a in enumerate(Ql):
+                out[k] = crba(pm, pd, a)
+
+        t = interleaved({"ud": ud_m, "loop": loop_m, "result": result_m, "keep": keep_m}, reps)
         row = table.add("mass matrix", rob.name, n, t["ud"], t["loop"], "pin.crba loop", 1.5)
         row["result_only_us"] = med(t["result"]) / n * 1e6
-        print(f"    writing a fresh (N, nq, nq) result alone: {row['result_only_us']:.2f} us")
+        row["pinocchio_keeping_us"] = med(t["keep"]) / n * 1e6
+        row["ratio_to_keeping"] = med(t["keep"]) / med(t["ud"])
+        print(
+            f"    writing a fresh (N, nq, nq) result alone: {row['result_only_us']:.2f} us; "
+            f"pin.crba loop keeping every M {row['pinocchio_keeping_us']:.2f} us "
+            f"(ratio {row['ratio_to_keeping']:.3g})"
+        )
 
     # Coriolis matrix, Panda: N = 1e3 if urdfdyn's is slow (> 100 µs per sample on a probe)
     (q, qd, _), _ = panda.states(200)
@@ -628,12 +642,21 @@ def markdown(res: dict) -> str:
         lines += [
             "",
             "The mass matrix rows return a fresh (N, nq, nq) float64 array; Pinocchio's loop "
-            "keeps only the last sample's M. Allocating such an array and writing each entry "
-            "once, timed in the same repetitions, costs alone (µs/sample): "
+            "drops each sample's M (every `pin.crba` call returns a fresh (nq, nq) copy). "
+            "Allocating such an array and writing each entry once, timed in the same "
+            "repetitions, costs alone (µs/sample): "
             + "; ".join(
                 f"{r['robot']} {r['result_only_us']:.2f} (budget for the target: "
                 f"{r['pinocchio_us'] / r['target']:.2f})"
                 for r in floors
+            )
+            + ". For information (not the target): the Pinocchio loop that keeps every M, "
+            "`out[k] = pin.crba(model, data, q[k])` into a fresh (N, nq, nq) array, takes "
+            + "; ".join(
+                f"{r['robot']} {r['pinocchio_keeping_us']:.2f} µs/sample (urdfdyn "
+                f"{r['ratio_to_keeping']:.3g}× as fast)"
+                for r in floors
+                if "pinocchio_keeping_us" in r
             )
             + ".",
         ]
