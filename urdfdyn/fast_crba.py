@@ -58,6 +58,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
+from itertools import pairwise
 from weakref import WeakKeyDictionary
 
 import numpy as np
@@ -560,14 +561,9 @@ def _chunks(
 ) -> Iterator[tuple[slice, Array]]:
     """The body of :func:`_mass_matrix_chunks`, with its working arrays."""
     n, N = model.n_joints, q.shape[0]
-    chunk = _chunk_size(n)
     lower_only = for_cholesky and not K.mimic
-    for start in range(0, N, chunk):
-        stop = min(start + chunk, N)
-        # The working width is a multiple of _WIDTH (θ = 0 beyond the samples): a sample's
-        # products then do not depend on where it sits in the batch, so the result does not
-        # depend on the batch size (OpenBLAS's kernels round differently in their tails).
-        B = -(-(stop - start) // _WIDTH) * _WIDTH
+    bounds, B = _chunk_bounds(N, _chunk_size(n))
+    for start, stop in pairwise(bounds):
         # joint_mass_matrix writes the tree's entries, the same ones every time, so a zeroed
         # block is reused (cheaper than fresh pages); what else was written is zeroed again:
         # the lower triangle between branches after a factorization, the merged mimic rows.
@@ -911,6 +907,22 @@ def _small_ufunc_buffer() -> Iterator[None]:
 def _chunk_size(n: int) -> int:
     """Samples per chunk for a tree of n joints."""
     return min(CHUNK, max(128, CHUNK_ENTRIES // max(n, 1)))
+
+
+def _chunk_bounds(N: int, chunk: int) -> tuple[list[int], int]:
+    """The chunks of N samples, at most ``chunk`` each (about): (bounds, B), chunk k being
+    samples bounds[k]..bounds[k+1]−1, N split into equal chunks (sizes differ by at most one),
+    all computed at one working width B, their largest rounded up to a multiple of _WIDTH
+    (θ = 0 past a chunk's samples). One width per call: one set of working arrays and bound
+    steps, and no narrow last chunk paying the fixed cost of a full one (Talos, N = 1e4: 14
+    chunks of 714 or 715 at width 720 instead of 13 of 768 and one of 16). A sample's products
+    do not depend on where it sits in a chunk whose width is a multiple of _WIDTH (OpenBLAS's
+    kernels round differently in their tails), so the result does not depend on the chunks."""
+    chunks = -(-N // chunk)
+    largest = -(-N // chunks) if chunks else 0
+    B = max(_WIDTH, -(-largest // _WIDTH) * _WIDTH)
+    bounds = [N * k // chunks for k in range(chunks + 1)] if chunks else [0]
+    return bounds, B
 
 
 def _rows(shape: tuple[int, ...], B: int) -> Array:
