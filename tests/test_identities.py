@@ -223,6 +223,8 @@ def test_energies(robot):
     T = lagrangian.kinetic_energy(model, q, qd)
     _check(robot, "kinetic energy vs ½ qdᵀ M qd", T,
            0.5 * np.einsum("...i,...ij,...j->...", qd, M, qd))
+    _check(robot, "kinetic energy vs Σ ½ Vᵀ M V over the bodies", T,
+           lagrangian.kinetic_energy_of_bodies(model, q, qd))
     # N = ∂V/∂q by central differences (FD_TOL: see FD_STEP).
     h = FD_STEP
     N = dynamics.gravity_forces(model, q)

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .coriolis import coriolis_matrix_chunked
-from .dynamics import GRAVITY, batch_states
+from .dynamics import GRAVITY, batch_states, inverse_dynamics
 from .fast_crba import mass_matrix_aligned
 from .fast_small import coriolis_matrix_one, mass_matrix_one
 from .kinematics import ancestry, forward_pass, joint_poses, spatial_joint_twists
@@ -138,7 +138,23 @@ def coriolis_matrix(model: Model, q: ArrayLike, qd: ArrayLike) -> Array:
 
 
 def kinetic_energy(model: Model, q: ArrayLike, qd: ArrayLike) -> Array:
-    """T = ½ qdᵀ M qd = Σᵢ ½ Vᵢᵀ Mᵢ Vᵢ (...), from the body twists."""
+    """T = ½ qdᵀ M(q) qd (...) for q, qd (..., nq).
+
+    M qd is the inverse dynamics at zero velocity and zero gravity with qdd = qd (the
+    Coriolis and gravity terms vanish there), so T takes one inverse-dynamics call, batched or
+    one-state, and no M is formed. Equal to rounding to Σᵢ ½ Vᵢᵀ Mᵢ Vᵢ over the body twists
+    (:func:`kinetic_energy_of_bodies`)."""
+    q, qd = batch_states(model, q=q, qd=qd)
+    M_qd = inverse_dynamics(model, q, np.zeros_like(qd), qd, gravity=_NO_GRAVITY)
+    return 0.5 * np.sum(qd * M_qd, axis=-1)
+
+
+_NO_GRAVITY = np.zeros(3)
+
+
+def kinetic_energy_of_bodies(model: Model, q: ArrayLike, qd: ArrayLike) -> Array:
+    """T = Σᵢ ½ Vᵢᵀ Mᵢ Vᵢ (...), from the body twists of the forward recursion (SPEC §3): the
+    definition, which :func:`kinetic_energy` equals to rounding."""
     q, qd = batch_states(model, q=q, qd=qd)
     fp = forward_pass(model, model.joint_positions(q), model.joint_rates(qd))
     T = np.zeros(q.shape[:-1])
