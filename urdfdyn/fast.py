@@ -89,7 +89,9 @@ class AlignedModel:
     """Constants of the aligned recursion.
 
     ``X`` (n, 6, 6) = Ad_{H⁻¹}, ``M`` (n, 6, 6) the inertias in the aligned frames (both in
-    the standard (v, ω) orders), ``revolute`` (n,) bool, ``parent`` (n,) int. The rest are the
+    the standard (v, ω) orders), ``revolute`` (n,) bool, ``parent`` (n,) int; ``H`` (n, 4, 4)
+    the home poses between the aligned frames and ``R`` (n, 3, 3) the rotations Rᵢ (the
+    aligned frame C'ᵢ is (Rᵢ, 0) in Cᵢ). The rest are the
     matrices of the chunked recursion in its row orders: ``forward`` (n, 6, 6) = X
     (for V̇ and V alike), ``inputs`` (6, 6) the standard components -> twist rows,
     ``force`` (n, 6, 21) = [C | M] (bias coefficients of ``PRODUCTS``, inertia),
@@ -111,6 +113,8 @@ class AlignedModel:
     n_rows: int
     buffer: NDArray[np.int64]
     n_buffers: int
+    H: Array
+    R: Array
 
 
 @dataclass(frozen=True)
@@ -193,12 +197,13 @@ def aligned(model: Model) -> AlignedModel:
     R = [rotation_taking_z_to(j.axis) for j in model.joints]
     X = np.empty((n, 6, 6))
     M = np.empty((n, 6, 6))
+    H = np.empty((n, 4, 4))
     for i in range(n):
         p = parent[i]
         R_parent = np.eye(3) if p < 0 else R[p]
         # H = R_λᵀ g_{λ(i),i}(0) Rᵢ: home pose between the aligned frames.
-        H = pose(R_parent.T, np.zeros(3)) @ model.joint_home[i] @ pose(R[i], np.zeros(3))
-        X[i] = adjoint(inverse(H))
+        H[i] = pose(R_parent.T, np.zeros(3)) @ model.joint_home[i] @ pose(R[i], np.zeros(3))
+        X[i] = adjoint(inverse(H[i]))
         # Inertia in the aligned frame C'ᵢ (pose (Rᵢ, 0) in Cᵢ): Adᵀ Mᵢ Ad.
         Ad_R = adjoint(pose(R[i], np.zeros(3)))
         M[i] = Ad_R.T @ model.body_inertia[i] @ Ad_R
@@ -249,7 +254,7 @@ def aligned(model: Model) -> AlignedModel:
 
     result = AlignedModel(
         X, M, revolute, parent, forward, V_in, force, tuple(backward),
-        own_row, slot_row, tau_row, row, buffer, n_buffers,
+        own_row, slot_row, tau_row, row, buffer, n_buffers, H, np.array(R).reshape(n, 3, 3),
     )
     _ALIGNED[model] = result
     return result
@@ -416,6 +421,25 @@ def inverse_dynamics_aligned(
     return tau
 
 
+def cos_sin(theta: Array, c: Array, s: Array) -> None:
+    """c, s = cos θ, sin θ (arrays of theta's shape, written in place) from t = tan(θ/2), one
+    transcendental instead of two: w = 2 / (1 + t²), sin θ = t w, cos θ = w − 1 (t and w in
+    place in s and c).
+
+    >>> c, s = np.empty(2), np.empty(2)
+    >>> cos_sin(np.array([0.0, np.pi / 2]), c, s)
+    >>> np.round(c, 12).tolist(), np.round(s, 12).tolist()
+    ([1.0, 0.0], [0.0, 1.0])
+    """
+    np.multiply(theta, 0.5, s)
+    np.tan(s, s)
+    np.multiply(s, s, c)
+    np.add(c, 1.0, c)
+    np.divide(2.0, c, c)
+    np.multiply(s, c, s)
+    np.subtract(c, 1.0, c)
+
+
 def _blocked_product_steps(A: Array, X: Array, out: Array) -> list[Callable[[], object]]:
     """The steps out = A X (X (…, k, B)), by column blocks that OpenBLAS computes on one
     thread, of equal widths (multiples of ``LANES``; a narrow last block costs more per
@@ -469,22 +493,13 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
     n = len(am.parent)
     steps: list[Callable[[], object]] = []
     theta, rates = ws.theta[:, :B], ws.rates[..., :B]
-    # cos θ, sin θ from t = tan(θ/2), one vectorized transcendental instead of two:
-    # w = 2 / (1 + t²), sin θ = t w, cos θ = w − 1 (t and w in place in the sin and cos rows),
-    # on the rows lo..hi−1 from the first revolute joint to the last (only turns read them)
+    # cos θ, sin θ (cos_sin: from tan(θ/2)) on the rows lo..hi−1 from the first revolute
+    # joint to the last (only turns read them)
     turns = np.flatnonzero(am.revolute)
     lo, hi = (int(turns[0]), int(turns[-1]) + 1) if len(turns) else (0, 0)
     s_j, c = ws.s_j[..., :B], ws.c[:, :B]
     s, c_turns = s_j[lo:hi, 0, 0], c[lo:hi]
-    steps += [
-        partial(np.multiply, theta[lo:hi], 0.5, s),
-        partial(np.tan, s, s),
-        partial(np.multiply, s, s, c_turns),
-        partial(np.add, c_turns, 1.0, c_turns),
-        partial(np.divide, 2.0, c_turns, c_turns),
-        partial(np.multiply, s, c_turns, s),
-        partial(np.subtract, c_turns, 1.0, c_turns),
-    ]
+    steps.append(partial(cos_sin, theta[lo:hi], c_turns, s))
     # (s, −s) for the rotations' J P terms, (θ̇, −θ̇) for the bias term
     steps.append(partial(np.negative, s, s_j[lo:hi, 1, 0]))
     steps.append(partial(np.negative, rates[:, 1], rates[:, 2]))

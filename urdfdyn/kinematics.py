@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import fast_kinematics
 from .model import Model
 from .spatial import Ad_inv_twist, adjoint, bracket, exp_twist, inverse
 
@@ -69,10 +70,30 @@ def forward_pass(
     return ForwardPass(g, V, Vd)
 
 
+def _batch(model: Model, q: Array) -> Array | None:
+    """q as (N, nq) when it is a batch (..., nq) of more than one axis (the chunked paths of
+    :mod:`urdfdyn.fast_kinematics`), else None (one state: the plain products below, a few
+    dozen small calls)."""
+    if q.ndim < 2 or q.shape[-1] != model.nq or model.n_joints == 0:
+        return None
+    return q.reshape(-1, model.nq)
+
+
 def joint_poses(model: Model, q: ArrayLike) -> Array:
     """g_{0i} (..., n, 4, 4): pose of every moving joint frame C_i in the root frame,
-    g_{0i} = g_{0λ(i)} g_{λ(i)i}(0) exp(ξ̂ᵢ θᵢ) (product of exponentials)."""
+    g_{0i} = g_{0λ(i)} g_{λ(i)i}(0) exp(ξ̂ᵢ θᵢ) (product of exponentials). A batch (q of
+    more than one axis) is computed in the aligned frames, chunk by chunk
+    (:func:`urdfdyn.fast_kinematics.joint_poses_batch`), equal to these products to rounding."""
     q = np.asarray(q, dtype=float)
+    batch = _batch(model, q)
+    if batch is not None:
+        poses = fast_kinematics.joint_poses_batch(model, batch)
+        return poses.reshape(*q.shape[:-1], model.n_joints, 4, 4)
+    return _joint_poses_plain(model, q)
+
+
+def _joint_poses_plain(model: Model, q: Array) -> Array:
+    """:func:`joint_poses` as the product of 4 × 4 matrices, joint after joint."""
     theta = model.joint_positions(q)
     g0 = np.empty((*theta.shape[:-1], model.n_joints, 4, 4))
     for i in range(model.n_joints):
@@ -90,10 +111,15 @@ def _frames(model: Model, frames: Sequence[str]) -> tuple[NDArray[np.int64], Arr
 
 
 def frame_poses(model: Model, q: ArrayLike, frames: Sequence[str]) -> Array:
-    """g_{0f} (..., F, 4, 4): poses of the link frames ``frames`` in the root frame."""
+    """g_{0f} (..., F, 4, 4): poses of the link frames ``frames`` in the root frame (a batch:
+    only the joints carrying them, :func:`urdfdyn.fast_kinematics.frame_poses_batch`)."""
     q = np.asarray(q, dtype=float)
     body, h = _frames(model, frames)
-    g0 = joint_poses(model, q)
+    batch = _batch(model, q)
+    if batch is not None:
+        poses = fast_kinematics.frame_poses_batch(model, batch, body, h)
+        return poses.reshape(*q.shape[:-1], len(body), 4, 4)
+    g0 = _joint_poses_plain(model, q)
     # Frames on the fixed base (body -1) sit at their constant pose.
     g0_base = np.concatenate([g0, np.broadcast_to(np.eye(4), (*g0.shape[:-3], 1, 4, 4))], -3)
     return g0_base[..., body, :, :] @ h
@@ -128,12 +154,18 @@ def jacobians(
     that carry the frame, zero for the others."""
     q = np.asarray(q, dtype=float)
     frame_body, _ = _frames(model, frames)
-    g0 = joint_poses(model, q)
-    S = spatial_joint_twists(model, g0)  # (..., n, 6)
-    carries = np.concatenate([ancestry(model), np.zeros((model.n_joints, 1), bool)], axis=1)
-    mask = carries[:, frame_body].T  # (F, n): joint carries frame
-    J_theta = np.swapaxes(S, -1, -2)[..., None, :, :] * mask[:, None, :]
-    J = J_theta @ model.coordinate_matrix
+    batch = _batch(model, q)
+    if batch is not None:
+        # a batch: the twists of the joints carrying the frames, chunk by chunk
+        J = fast_kinematics.spatial_jacobians_batch(model, batch, frame_body)
+        J = J.reshape(*q.shape[:-1], len(frame_body), 6, model.nq)
+    else:
+        g0 = _joint_poses_plain(model, q)
+        S = spatial_joint_twists(model, g0)  # (..., n, 6)
+        carries = np.concatenate([ancestry(model), np.zeros((model.n_joints, 1), bool)], axis=1)
+        mask = carries[:, frame_body].T  # (F, n): joint carries frame
+        J_theta = np.swapaxes(S, -1, -2)[..., None, :, :] * mask[:, None, :]
+        J = J_theta @ model.coordinate_matrix
     if body:
         J = adjoint(inverse(frame_poses(model, q, frames))) @ J
     return J

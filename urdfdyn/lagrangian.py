@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from .coriolis import coriolis_matrix_chunked
 from .dynamics import GRAVITY, batch_states, inverse_dynamics
 from .fast_crba import mass_matrix_aligned
+from .fast_kinematics import potential_energy_batch
 from .fast_small import coriolis_matrix_one, mass_matrix_one
 from .kinematics import ancestry, forward_pass, joint_poses, spatial_joint_twists
 from .model import Model
@@ -168,6 +169,10 @@ def potential_energy(model: Model, q: ArrayLike, gravity: ArrayLike = GRAVITY) -
     (bodies of the fixed base excluded, as in Pinocchio)."""
     (q,) = batch_states(model, q=q)
     g = np.asarray(gravity, dtype=float)
+    if q.ndim >= 2 and model.n_joints:
+        # a batch: linear in the rows of the poses, chunk by chunk
+        V = potential_energy_batch(model, q.reshape(-1, model.nq), g)
+        return V.reshape(q.shape[:-1])
     mass = model.body_inertia[:, 0, 0]
     # The inertia's block m r̂ gives the first moment m r of each body in its joint frame.
     first_moment = np.stack(

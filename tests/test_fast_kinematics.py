@@ -1,0 +1,115 @@
+"""The chunked kinematics (urdfdyn.fast_kinematics) against the plain products of 4 × 4
+matrices of urdfdyn.kinematics, on every robot: joint and link-frame poses, spatial and body
+Jacobians, the potential energy; the dispatch of batches; a sample's result does not depend on
+the batch it is in."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from robotdata import example_robot_urdfs
+
+import urdfdyn
+from urdfdyn import fast_kinematics, kinematics, lagrangian
+from urdfdyn.compare import random_states
+
+TOLERANCE = 1e-13
+MIMIC_ARM = Path(__file__).parent / "urdfs" / "mimic_arm.urdf"  # multiplier 2, offset 0.1
+
+
+def _loadable():
+    models = [pytest.param(urdfdyn.load(MIMIC_ARM, mimic=True), id="mimic_arm")]
+    for path in example_robot_urdfs():
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", urdfdyn.UrdfWarning)
+                models.append(pytest.param(urdfdyn.load(path, mimic=True), id=path.name))
+        except urdfdyn.UrdfError:
+            continue  # the refused URDFs are asserted in test_pinocchio_oracle
+    return models
+
+
+MODELS = _loadable()
+
+
+def _relative_error(ours, reference):
+    """max |ours − ref| over the scale of the quantity (its largest entry, at least 1)."""
+    if ours.size == 0:
+        return 0.0
+    scale = max(1.0, float(np.max(np.abs(reference))))
+    return float(np.max(np.abs(ours - reference))) / scale
+
+
+def _plain(model, q, frames):
+    """The plain products, one state at a time (the one-state path of urdfdyn.kinematics)."""
+    return {
+        "joint poses": np.array([kinematics.joint_poses(model, x) for x in q]),
+        "frame poses": np.array([kinematics.frame_poses(model, x, frames) for x in q]),
+        "spatial Jacobians": np.array([kinematics.jacobians(model, x, frames) for x in q]),
+        "body Jacobians": np.array(
+            [kinematics.jacobians(model, x, frames, body=True) for x in q]
+        ),
+        "potential energy": np.array([lagrangian.potential_energy(model, x) for x in q]),
+    }
+
+
+def _batched(model, q, frames):
+    return {
+        "joint poses": kinematics.joint_poses(model, q),
+        "frame poses": kinematics.frame_poses(model, q, frames),
+        "spatial Jacobians": kinematics.jacobians(model, q, frames),
+        "body Jacobians": kinematics.jacobians(model, q, frames, body=True),
+        "potential energy": lagrangian.potential_energy(model, q),
+    }
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_batches_equal_the_plain_products(model):
+    # Every link frame (on the base, on fixed joints, on mimic joints), 21 samples: more
+    # than one chunk when CHUNK is small (below), a last chunk narrower than the others.
+    frames = [link.name for link in model.links]
+    q, _, _ = random_states(model, 21, seed=5)
+    plain = _plain(model, q, frames)
+    for name, batched in _batched(model, q, frames).items():
+        assert batched.shape == plain[name].shape, f"{model.name}: {name} shape"
+        err = _relative_error(batched, plain[name])
+        assert err <= TOLERANCE, f"{model.name}: batched {name} differ by {err:.2e}"
+
+
+@pytest.mark.parametrize("model", MODELS[:12])
+def test_chunk_boundaries(model, monkeypatch):
+    monkeypatch.setattr(fast_kinematics, "CHUNK", 8)
+    test_batches_equal_the_plain_products(model)
+
+
+def test_a_sample_does_not_depend_on_the_batch():
+    # To the bit: a state in a batch of one, in a short batch and in a long one (several
+    # chunks), and under two batch axes.
+    model = urdfdyn.load(MIMIC_ARM, mimic=True)
+    frames = [link.name for link in model.links]
+    q, _, _ = random_states(model, 2500, seed=6)
+    whole = _batched(model, q, frames)
+    for k in (0, 7, 1030, 2499):
+        alone = _batched(model, q[k : k + 1], frames)
+        for name in whole:
+            assert np.array_equal(alone[name][0], whole[name][k]), f"{name}, sample {k} alone"
+    grid = _batched(model, q[:20].reshape(4, 5, model.nq), frames)
+    for name in whole:
+        shape = (4, 5, *whole[name].shape[1:])
+        assert np.array_equal(grid[name], whole[name][:20].reshape(shape)), f"{name}, (4, 5)"
+
+
+def test_empty_batches_and_frames_on_the_base():
+    model = urdfdyn.load(MIMIC_ARM, mimic=True)
+    base = model.links[0].name
+    empty = np.zeros((0, model.nq))
+    assert kinematics.joint_poses(model, empty).shape == (0, model.n_joints, 4, 4)
+    assert kinematics.jacobians(model, empty, [base]).shape == (0, 1, 6, model.nq)
+    assert lagrangian.potential_energy(model, empty).shape == (0,)
+    q, _, _ = random_states(model, 3, seed=7)
+    on_base = kinematics.frame_poses(model, q, [base])
+    assert np.array_equal(on_base, np.tile(np.eye(4), (3, 1, 1, 1))), "a base frame's pose"
+    assert not kinematics.jacobians(model, q, [base]).any(), "a base frame's Jacobian is 0"

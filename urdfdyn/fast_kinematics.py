@@ -1,0 +1,269 @@
+"""Poses, spatial joint twists, frame Jacobians and the potential energy of many states,
+arranged for throughput.
+
+The product of exponentials of :func:`urdfdyn.kinematics.joint_poses`,
+g_{0i} = g_{0λ(i)} g_{λ(i),i}(0) exp(ξ̂ᵢ θᵢ), in the aligned joint frames C'ᵢ of
+:mod:`urdfdyn.fast` (every joint axis is z: g_{0i} = g_{0λ(i)} Hᵢ Rz(θᵢ), or Tz(θᵢ) for a slide),
+with the samples as columns:
+
+- a pose g (4, 4) is stored as its first three rows, row-major, then the constant last row:
+  16 rows over the batch, ``POSE_ROWS`` (so that a pose is 16 contiguous floats per sample
+  when transposed back);
+- a right factor g ↦ g K by a constant K (4, 4) is each of the three varying rows of g times
+  K: one product of Kᵀ with the (3, 4, B) rows over the chunk. That is the home pose Hᵢ, the
+  joint frame Cᵢ = C'ᵢ (Rᵢᵀ, 0) and a link frame's fixed offset;
+- the joint's motion is then a planar rotation of the first two columns of R by cos θ, sin θ
+  (from :func:`urdfdyn.fast.cos_sin`), or a slide p += θ R e_z: two or three vector
+  operations on rows;
+- what else is read off a pose is linear in its rows too: the potential energy
+  V = −Σᵢ mᵢ gᵀ cᵢ, cᵢ = Rᵢ c'ᵢ + pᵢ, is one dot product of every joint's rows with constant
+  weights; the spatial joint twist is Sᵢ = (pᵢ × ωᵢ, ωᵢ) with ωᵢ = Rᵢ e_z (a slide: (ωᵢ, 0)).
+
+Samples go in chunks of ``CHUNK`` (the rows of a chunk stay near the cache), each computed at
+a width that is a multiple of ``fast.LANES``, so that a sample's result does not depend on
+the batch it is in, to the bit. The results equal :mod:`urdfdyn.kinematics`' plain products
+of 4 × 4 matrices to rounding; tests check that on every robot.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from weakref import WeakKeyDictionary
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import fast
+from .model import Model
+
+Array = NDArray[np.float64]
+
+CHUNK = 1024
+"""Samples per chunk: a joint's step reads and writes 2 × 16 rows of this many floats (256
+KiB), about the size of the L2 cache."""
+
+POSE_ROWS = 16
+"""Rows of a pose: g[0, 0..3], g[1, 0..3], g[2, 0..3] (the varying ones), then 0, 0, 0, 1."""
+
+_COLUMN = {k: slice(k, 12, 4) for k in range(4)}
+"""The rows of column k of a pose (R e_x, R e_y, R e_z, p): rows k, k + 4, k + 8."""
+
+
+def times(K_T: Array, X: Array, out: Array) -> Array:
+    """out = rows of g K for X the rows of poses g (…, 16, B) and K_T = Kᵀ (…, 4, 4) (a
+    constant right factor): each of the three varying rows of g times K, as one (4, 4)
+    product per row over the batch (a third of the multiply-adds of a (12, 12) one, and
+    1.6 times as fast). Rows 12..15 of ``out`` are left as they are.
+
+    >>> K = np.eye(4); K[:3, 3] = 1.0, 2.0, 3.0  # a translation
+    >>> X = np.eye(4).reshape(16, 1); out = X.copy()
+    >>> times(K.T, X, out)[[3, 7, 11], 0].tolist()
+    [1.0, 2.0, 3.0]
+    """
+    shape = (*X.shape[:-2], 3, 4, X.shape[-1])
+    np.matmul(K_T[..., None, :, :], X[..., :12, :].reshape(shape), out[..., :12, :].reshape(shape))
+    return out
+
+
+@dataclass(frozen=True)
+class PoseModel:
+    """Constants of the chunked poses (n moving joints).
+
+    ``home_t`` (n, 4, 4): Hᵢᵀ, g_{0λ} ↦ g_{0λ} Hᵢ (:func:`times`); ``root_home`` (n, 12, 1):
+    rows of Hᵢ itself (a root's g_{0λ} is 1); ``joint_frame_t`` (n, 4, 4): the right factor
+    (Rᵢᵀ, 0)ᵀ from C'ᵢ to the joint frame Cᵢ; ``revolute``, ``parent`` (n,);
+    ``first_moment`` (n, 4):
+    (mᵢ c'ᵢ, mᵢ), the centre of mass c'ᵢ in C'ᵢ; ``ancestry`` (n, n) as floats, A[j, i] = 1
+    when j is i or an ancestor of i."""
+
+    home_t: Array
+    root_home: Array
+    joint_frame_t: Array
+    revolute: NDArray[np.bool_]
+    parent: NDArray[np.int64]
+    first_moment: Array
+    ancestry: Array
+
+
+_POSES: WeakKeyDictionary[Model, PoseModel] = WeakKeyDictionary()
+
+
+def pose_model(model: Model) -> PoseModel:
+    """The constants of ``model`` for this module (computed once per model, then cached)."""
+    if model in _POSES:
+        return _POSES[model]
+    from .kinematics import ancestry  # (kinematics dispatches its batches here)
+
+    am = fast.aligned(model)
+    n = model.n_joints
+    root_home = am.H[:, :3, :].reshape(n, 12, 1).copy()
+    to_joint = np.zeros((n, 4, 4))
+    to_joint[:, :3, :3] = np.swapaxes(am.R, -1, -2)
+    to_joint[:, 3, 3] = 1.0
+    # The first moment m c' of each body in C'ᵢ, from the inertia's block m ĉ (Adᵀ form).
+    first_moment = np.zeros((n, 4))
+    first_moment[:, 0:3] = np.stack([am.M[:, 5, 1], am.M[:, 3, 2], am.M[:, 4, 0]], axis=-1)
+    first_moment[:, 3] = am.M[:, 0, 0]
+    result = PoseModel(
+        home_t=np.swapaxes(am.H, -1, -2).copy(),
+        root_home=root_home,
+        joint_frame_t=np.swapaxes(to_joint, -1, -2).copy(),
+        revolute=np.asarray(am.revolute, dtype=bool).reshape(n),
+        parent=np.asarray(am.parent, dtype=np.int64).reshape(n),
+        first_moment=first_moment,
+        ancestry=ancestry(model).astype(float),
+    )
+    _POSES[model] = result
+    return result
+
+
+def pose_rows(pm: PoseModel, joints: NDArray[np.int64], theta: Array, X: Array) -> Array:
+    """X (k, 16, B): the rows of g_{0i} in the aligned frames C'ᵢ of the joints ``joints``
+    (k,) (increasing, with every ancestor of each), for their positions theta (k, B); X's
+    rows 12..15 must hold 0, 0, 0, 1. Returns X."""
+    k, B = theta.shape
+    local = {int(i): r for r, i in enumerate(joints)}
+    turns = np.flatnonzero(pm.revolute[joints])
+    # cos θ and (sin θ, −sin θ) of the turns, on the rows lo..hi−1 that cover them
+    c, s_j = np.empty((k, B)), np.empty((k, 2, B))
+    lo, hi = (int(turns[0]), int(turns[-1]) + 1) if len(turns) else (0, 0)
+    fast.cos_sin(theta[lo:hi], c[lo:hi], s_j[lo:hi, 0])
+    np.negative(s_j[lo:hi, 0], s_j[lo:hi, 1])
+    turned = np.empty((3, 2, B))
+    for r, i in enumerate(joints):
+        p, g = pm.parent[i], X[r, :12]
+        # g_{0λ} Hᵢ (Hᵢ itself below the root)
+        if p < 0:
+            np.copyto(g, pm.root_home[i])
+        else:
+            times(pm.home_t[i], X[local[int(p)]], X[r])
+        if pm.revolute[i]:
+            # · Rz(θ): (R e_x, R e_y) ← c (R e_x, R e_y) + s (R e_y, −R e_x)
+            xy = g.reshape(3, 4, B)[:, 0:2]
+            np.multiply(xy[:, ::-1], s_j[r], turned)
+            np.multiply(xy, c[r], xy)
+            np.add(xy, turned, xy)
+        else:
+            # · Tz(d): p ← p + d R e_z
+            np.multiply(g[_COLUMN[2]], theta[r], turned[:, 0])
+            np.add(g[_COLUMN[3]], turned[:, 0], g[_COLUMN[3]])
+    return X
+
+
+def carrying(model: Model, bodies: Sequence[int]) -> NDArray[np.int64]:
+    """The joints (increasing) that carry any of the joint frames ``bodies`` (−1: none)."""
+    pm = pose_model(model)
+    wanted = [b for b in bodies if b >= 0]
+    if not wanted:
+        return np.zeros(0, dtype=np.int64)
+    return np.flatnonzero(pm.ancestry[:, wanted].any(axis=1))
+
+
+def _chunks(N: int) -> Iterator[tuple[int, int, int]]:
+    """(start, stop, B) of the chunks of N samples, B ≥ stop − start a multiple of LANES."""
+    for start in range(0, N, CHUNK):
+        stop = min(start + CHUNK, N)
+        yield start, stop, fast._padded(stop - start)
+
+
+def _pose_rows_of(
+    model: Model, q: Array, joints: NDArray[np.int64]
+) -> Iterator[tuple[slice, Array]]:
+    """(rows, X (k, 16, B)) chunk by chunk for q (N, nq): the aligned-frame pose rows of
+    ``joints`` (k,) (θ = 0 past the chunk's samples), in one reused array (valid until the
+    next chunk)."""
+    pm = pose_model(model)
+    N = q.shape[0]
+    S, offset = model.coordinate_matrix[joints], model.joint_offset[joints, None]
+    X = np.zeros((len(joints), POSE_ROWS, fast._padded(min(N, CHUNK))))
+    X[:, 15] = 1.0
+    for start, stop, B in _chunks(N):
+        theta = np.zeros((len(joints), B))
+        theta[:, : stop - start] = S @ q[start:stop].T + offset
+        yield slice(start, stop), pose_rows(pm, joints, theta, X[..., :B])
+
+
+def joint_poses_batch(model: Model, q: Array) -> Array:
+    """g_{0i} (N, n, 4, 4) of every joint frame Cᵢ for q (N, nq)."""
+    pm, N, n = pose_model(model), q.shape[0], model.n_joints
+    out = np.empty((N, n, 4, 4))
+    flat = out.reshape(N, n, POSE_ROWS)
+    Y = np.zeros((n, POSE_ROWS, fast._padded(min(N, CHUNK))))
+    Y[:, 15] = 1.0
+    for rows, X in _pose_rows_of(model, q, np.arange(n)):
+        b, B = rows.stop - rows.start, X.shape[-1]
+        times(pm.joint_frame_t, X, Y[..., :B])
+        flat[rows] = Y[..., :b].transpose(2, 0, 1)
+    return out
+
+
+def frame_poses_batch(model: Model, q: Array, body: Sequence[int], offset: Array) -> Array:
+    """g_{0f} (N, F, 4, 4) for q (N, nq) of the frames with pose ``offset`` (F, 4, 4) in the
+    joint frame of joint ``body`` (F,) (−1: the root link frame)."""
+    N, F = q.shape[0], len(body)
+    out = np.empty((N, F, 4, 4))
+    flat = out.reshape(N, F, POSE_ROWS)
+    on_base = [f for f in range(F) if body[f] < 0]
+    out[:, on_base] = offset[on_base]
+    moving = [f for f in range(F) if body[f] >= 0]
+    if not moving or N == 0:
+        return out
+    R = fast.aligned(model).R
+    # g_{0f} = g_{0C'} (Rᵀ, 0) offset: one right factor per frame
+    K_T = np.zeros((len(moving), 4, 4))
+    for r, f in enumerate(moving):
+        K = np.eye(4)
+        K[:3, :3] = R[body[f]].T
+        K_T[r] = (K @ offset[f]).T
+    joints = carrying(model, body)
+    source = np.searchsorted(joints, [body[f] for f in moving])
+    Y = np.zeros((len(moving), POSE_ROWS, fast._padded(min(N, CHUNK))))
+    Y[:, 15] = 1.0
+    for rows, X in _pose_rows_of(model, q, joints):
+        b, B = rows.stop - rows.start, X.shape[-1]
+        times(K_T, X[source], Y[..., :B])
+        flat[rows, moving] = Y[..., :b].transpose(2, 0, 1)
+    return out
+
+
+def potential_energy_batch(model: Model, q: Array, gravity: ArrayLike) -> Array:
+    """V (N,) = −Σᵢ mᵢ gᵀ cᵢ for q (N, nq): each body's term is linear in the rows of its
+    pose, −mᵢ Σ_r g_r (R[r] c'ᵢ + p_r), one dot product of all rows with constant weights."""
+    pm, N, n = pose_model(model), q.shape[0], model.n_joints
+    g = np.asarray(gravity, dtype=float)
+    # weight of row 4r + k of joint i: −g_r (m c')_k for k < 3, −g_r m for k = 3
+    weights = np.zeros((n, POSE_ROWS))
+    weights[:, :12] = -(g[None, :, None] * pm.first_moment[:, None, :]).reshape(n, 12)
+    w = weights.reshape(1, n * POSE_ROWS)
+    V = np.empty(N)
+    for rows, X in _pose_rows_of(model, q, np.arange(n)):
+        V[rows] = (w @ X.reshape(n * POSE_ROWS, X.shape[-1]))[0, : rows.stop - rows.start]
+    return V
+
+
+def spatial_jacobians_batch(model: Model, q: Array, body: Sequence[int]) -> Array:
+    """J^s (N, F, 6, nq) for q (N, nq) of frames on the bodies of joints ``body`` (F,) (−1:
+    the root link, J = 0): column k is Σᵢ Sᵢ S_coord[i, k] over the joints i carrying the
+    frame, Sᵢ = (pᵢ × ωᵢ, ωᵢ) (a slide: (ωᵢ, 0)), ωᵢ = Rᵢ e_z in C'ᵢ."""
+    pm, N, nq, F = pose_model(model), q.shape[0], model.nq, len(body)
+    out = np.zeros((N, F, 6, nq))
+    moving = [f for f in range(F) if body[f] >= 0]
+    if not moving or N == 0:
+        return out
+    # only the joints carrying a frame; per frame (nq, k) = (S_coord ∘ A[:, body])ᵀ over them
+    joints = carrying(model, body)
+    k = len(joints)
+    S_coord = model.coordinate_matrix[joints]
+    carry = np.array([(pm.ancestry[joints, body[f], None] * S_coord).T for f in moving])
+    revolute = pm.revolute[joints, None, None]
+    for rows, X in _pose_rows_of(model, q, joints):
+        b, B = rows.stop - rows.start, X.shape[-1]
+        omega, p = X[:, _COLUMN[2]], X[:, _COLUMN[3]]
+        # Sᵢ = (p × ω, ω), or (ω, 0) for a slide
+        S = np.empty((k, 6, B))
+        np.copyto(S[:, 3:], np.where(revolute, omega, 0.0))
+        np.copyto(S[:, :3], np.where(revolute, np.cross(p, omega, axis=1), omega))
+        J = np.matmul(carry, S.reshape(k, 6 * B)).reshape(len(moving), nq, 6, B)
+        out[rows, moving] = J[..., :b].transpose(3, 0, 2, 1)
+    return out
