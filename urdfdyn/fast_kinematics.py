@@ -198,6 +198,16 @@ def joint_poses_batch(model: Model, q: Array) -> Array:
     return out
 
 
+def _frame_factors(model: Model, body: Sequence[int], offset: Array) -> Array:
+    """Kᵀ (F, 4, 4) of g_{0f} = g_{0C'} K for the frames with pose ``offset`` (F, 4, 4) in the
+    joint frame of joint ``body`` (F,) (≥ 0): K = (R_bodyᵀ, 0) offset."""
+    R = fast.aligned(model).R
+    K = np.zeros((len(body), 4, 4))
+    K[:, :3, :3] = np.swapaxes(R[list(body)], -1, -2)
+    K[:, 3, 3] = 1.0
+    return np.swapaxes(K @ offset, -1, -2).copy()
+
+
 def frame_poses_batch(model: Model, q: Array, body: Sequence[int], offset: Array) -> Array:
     """g_{0f} (N, F, 4, 4) for q (N, nq) of the frames with pose ``offset`` (F, 4, 4) in the
     joint frame of joint ``body`` (F,) (−1: the root link frame)."""
@@ -209,13 +219,7 @@ def frame_poses_batch(model: Model, q: Array, body: Sequence[int], offset: Array
     moving = [f for f in range(F) if body[f] >= 0]
     if not moving or N == 0:
         return out
-    R = fast.aligned(model).R
-    # g_{0f} = g_{0C'} (Rᵀ, 0) offset: one right factor per frame
-    K_T = np.zeros((len(moving), 4, 4))
-    for r, f in enumerate(moving):
-        K = np.eye(4)
-        K[:3, :3] = R[body[f]].T
-        K_T[r] = (K @ offset[f]).T
+    K_T = _frame_factors(model, [body[f] for f in moving], offset[moving])
     joints = carrying(model, body)
     source = np.searchsorted(joints, [body[f] for f in moving])
     Y = np.zeros((len(moving), POSE_ROWS, fast._padded(min(N, CHUNK))))
@@ -242,10 +246,14 @@ def potential_energy_batch(model: Model, q: Array, gravity: ArrayLike) -> Array:
     return V
 
 
-def spatial_jacobians_batch(model: Model, q: Array, body: Sequence[int]) -> Array:
-    """J^s (N, F, 6, nq) for q (N, nq) of frames on the bodies of joints ``body`` (F,) (−1:
-    the root link, J = 0): column k is Σᵢ Sᵢ S_coord[i, k] over the joints i carrying the
-    frame, Sᵢ = (pᵢ × ωᵢ, ωᵢ) (a slide: (ωᵢ, 0)), ωᵢ = Rᵢ e_z in C'ᵢ."""
+def jacobians_batch(
+    model: Model, q: Array, body: Sequence[int], offset: Array, local: bool = False
+) -> Array:
+    """J (N, F, 6, nq) for q (N, nq) of the frames with pose ``offset`` (F, 4, 4) in the joint
+    frame of joint ``body`` (F,) (−1: the root link, J = 0): the spatial J^s, column k
+    Σᵢ Sᵢ S_coord[i, k] over the joints i carrying the frame, Sᵢ = (pᵢ × ωᵢ, ωᵢ) (a slide:
+    (ωᵢ, 0)), ωᵢ = Rᵢ e_z in C'ᵢ; with ``local`` the body J^b = Ad_{g_{0f}⁻¹} J^s, each Sᵢ
+    taken to the frame first: ω ↦ Rᵀ ω, v ↦ Rᵀ (v + ω × p) for g_{0f} = (R, p)."""
     pm, N, nq, F = pose_model(model), q.shape[0], model.nq, len(body)
     out = np.zeros((N, F, 6, nq))
     moving = [f for f in range(F) if body[f] >= 0]
@@ -257,6 +265,8 @@ def spatial_jacobians_batch(model: Model, q: Array, body: Sequence[int]) -> Arra
     S_coord = model.coordinate_matrix[joints]
     carry = np.array([(pm.ancestry[joints, body[f], None] * S_coord).T for f in moving])
     revolute = pm.revolute[joints, None, None]
+    K_T = _frame_factors(model, [body[f] for f in moving], offset[moving])
+    source = np.searchsorted(joints, [body[f] for f in moving])
     for rows, X in _pose_rows_of(model, q, joints):
         b, B = rows.stop - rows.start, X.shape[-1]
         omega, p = X[:, _COLUMN[2]], X[:, _COLUMN[3]]
@@ -264,6 +274,17 @@ def spatial_jacobians_batch(model: Model, q: Array, body: Sequence[int]) -> Arra
         S = np.empty((k, 6, B))
         np.copyto(S[:, 3:], np.where(revolute, omega, 0.0))
         np.copyto(S[:, :3], np.where(revolute, np.cross(p, omega, axis=1), omega))
-        J = np.matmul(carry, S.reshape(k, 6 * B)).reshape(len(moving), nq, 6, B)
+        if not local:
+            J = np.matmul(carry, S.reshape(k, 6 * B)).reshape(len(moving), nq, 6, B)
+        else:
+            # per frame, the twists in its axes about its origin, then the same columns
+            Y = times(K_T, X[source], np.empty((len(moving), POSE_ROWS, B)))
+            J = np.empty((len(moving), nq, 6, B))
+            for r in range(len(moving)):
+                R_f, p_f = Y[r, :12].reshape(3, 4, B)[:, :3], Y[r, _COLUMN[3]]
+                moved = S.copy()
+                moved[:, :3] += np.cross(S[:, 3:], p_f[None], axis=1)
+                S_f = np.einsum("mrb,kjmb->kjrb", R_f, moved.reshape(k, 2, 3, B))
+                np.matmul(carry[r], S_f.reshape(k, 6 * B), J[r].reshape(nq, 6 * B))
         out[rows, moving] = J[..., :b].transpose(3, 0, 2, 1)
     return out

@@ -153,19 +153,18 @@ def jacobians(
     ``body=True``. Column k of J^s is the spatial twist of the joints moved by coordinate k
     that carry the frame, zero for the others."""
     q = np.asarray(q, dtype=float)
-    frame_body, _ = _frames(model, frames)
+    frame_body, offset = _frames(model, frames)
     batch = _batch(model, q)
     if batch is not None:
         # a batch: the twists of the joints carrying the frames, chunk by chunk
-        J = fast_kinematics.spatial_jacobians_batch(model, batch, frame_body)
-        J = J.reshape(*q.shape[:-1], len(frame_body), 6, model.nq)
-    else:
-        g0 = _joint_poses_plain(model, q)
-        S = spatial_joint_twists(model, g0)  # (..., n, 6)
-        carries = np.concatenate([ancestry(model), np.zeros((model.n_joints, 1), bool)], axis=1)
-        mask = carries[:, frame_body].T  # (F, n): joint carries frame
-        J_theta = np.swapaxes(S, -1, -2)[..., None, :, :] * mask[:, None, :]
-        J = J_theta @ model.coordinate_matrix
+        J = fast_kinematics.jacobians_batch(model, batch, frame_body, offset, local=body)
+        return J.reshape(*q.shape[:-1], len(frame_body), 6, model.nq)
+    g0 = _joint_poses_plain(model, q)
+    S = spatial_joint_twists(model, g0)  # (..., n, 6)
+    carries = np.concatenate([ancestry(model), np.zeros((model.n_joints, 1), bool)], axis=1)
+    mask = carries[:, frame_body].T  # (F, n): joint carries frame
+    J_theta = np.swapaxes(S, -1, -2)[..., None, :, :] * mask[:, None, :]
+    J = J_theta @ model.coordinate_matrix
     if body:
         J = adjoint(inverse(frame_poses(model, q, frames))) @ J
     return J
@@ -182,8 +181,12 @@ def body_jacobian(model: Model, q: ArrayLike, frame: str) -> Array:
 
 
 def frame_velocity(model: Model, q: ArrayLike, qd: ArrayLike, frame: str) -> Array:
-    """Body twist V^b (..., 6) of link frame ``frame``."""
-    return frame_acceleration(model, q, qd, np.zeros_like(np.asarray(qd, dtype=float)), frame)[0]
+    """Body twist V^b (..., 6) of link frame ``frame``: J^b qd (a batch: the chunked body
+    Jacobian of :mod:`urdfdyn.fast_kinematics`; one state: the forward recursion)."""
+    q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+    if _batch(model, q) is not None and qd.shape == q.shape:
+        return np.einsum("...ij,...j->...i", body_jacobian(model, q, frame), qd)
+    return frame_acceleration(model, q, qd, np.zeros_like(qd), frame)[0]
 
 
 def frame_acceleration(
