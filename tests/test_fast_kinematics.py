@@ -43,8 +43,14 @@ def _relative_error(ours, reference):
     return float(np.max(np.abs(ours - reference))) / scale
 
 
-def _plain(model, q, qd, frames):
+def _deepest(model):
+    """The link frame on the moving joint of highest index (a leaf: the most ancestors)."""
+    return max(model.links, key=lambda link: link.body).name
+
+
+def _plain(model, q, qd, qdd, frames):
     """The plain products, one state at a time (the one-state path of urdfdyn.kinematics)."""
+    deepest = _deepest(model)
     return {
         "joint poses": np.array([kinematics.joint_poses(model, x) for x in q]),
         "frame poses": np.array([kinematics.frame_poses(model, x, frames) for x in q]),
@@ -54,19 +60,29 @@ def _plain(model, q, qd, frames):
         ),
         "potential energy": np.array([lagrangian.potential_energy(model, x) for x in q]),
         "frame velocity": np.array(
-            [kinematics.frame_velocity(model, x, y, frames[-1]) for x, y in zip(q, qd, strict=True)]
+            [kinematics.frame_velocity(model, x, y, deepest) for x, y in zip(q, qd, strict=True)]
+        ),
+        "frame acceleration": np.array(
+            [
+                np.stack(kinematics.frame_acceleration(model, x, y, z, deepest))
+                for x, y, z in zip(q, qd, qdd, strict=True)
+            ]
         ),
     }
 
 
-def _batched(model, q, qd, frames):
+def _batched(model, q, qd, qdd, frames):
+    deepest = _deepest(model)
     return {
         "joint poses": kinematics.joint_poses(model, q),
         "frame poses": kinematics.frame_poses(model, q, frames),
         "spatial Jacobians": kinematics.jacobians(model, q, frames),
         "body Jacobians": kinematics.jacobians(model, q, frames, body=True),
         "potential energy": lagrangian.potential_energy(model, q),
-        "frame velocity": kinematics.frame_velocity(model, q, qd, frames[-1]),
+        "frame velocity": kinematics.frame_velocity(model, q, qd, deepest),
+        "frame acceleration": np.stack(
+            kinematics.frame_acceleration(model, q, qd, qdd, deepest), axis=-2
+        ),
     }
 
 
@@ -75,9 +91,9 @@ def test_batches_equal_the_plain_products(model):
     # Every link frame (on the base, on fixed joints, on mimic joints), 21 samples: more
     # than one chunk when CHUNK is small (below), a last chunk narrower than the others.
     frames = [link.name for link in model.links]
-    q, qd, _ = random_states(model, 21, seed=5)
-    plain = _plain(model, q, qd, frames)
-    for name, batched in _batched(model, q, qd, frames).items():
+    q, qd, qdd = random_states(model, 21, seed=5)
+    plain = _plain(model, q, qd, qdd, frames)
+    for name, batched in _batched(model, q, qd, qdd, frames).items():
         assert batched.shape == plain[name].shape, f"{model.name}: {name} shape"
         err = _relative_error(batched, plain[name])
         assert err <= TOLERANCE, f"{model.name}: batched {name} differ by {err:.2e}"
@@ -94,13 +110,13 @@ def test_a_sample_does_not_depend_on_the_batch():
     # chunks), and under two batch axes.
     model = urdfdyn.load(MIMIC_ARM, mimic=True)
     frames = [link.name for link in model.links]
-    q, qd, _ = random_states(model, 2500, seed=6)
-    whole = _batched(model, q, qd, frames)
+    q, qd, qdd = random_states(model, 2500, seed=6)
+    whole = _batched(model, q, qd, qdd, frames)
     for k in (0, 7, 1030, 2499):
-        alone = _batched(model, q[k : k + 1], qd[k : k + 1], frames)
+        alone = _batched(model, q[k : k + 1], qd[k : k + 1], qdd[k : k + 1], frames)
         for name in whole:
             assert np.array_equal(alone[name][0], whole[name][k]), f"{name}, sample {k} alone"
-    grid = _batched(model, *(x[:20].reshape(4, 5, model.nq) for x in (q, qd)), frames)
+    grid = _batched(model, *(x[:20].reshape(4, 5, model.nq) for x in (q, qd, qdd)), frames)
     for name in whole:
         shape = (4, 5, *whole[name].shape[1:])
         assert np.array_equal(grid[name], whole[name][:20].reshape(shape)), f"{name}, (4, 5)"

@@ -288,3 +288,64 @@ def jacobians_batch(
                 np.matmul(carry[r], S_f.reshape(k, 6 * B), J[r].reshape(nq, 6 * B))
         out[rows, moving] = J[..., :b].transpose(3, 0, 2, 1)
     return out
+
+
+def _to_frame(Y: Array, twist: Array) -> Array:
+    """Ad_{g⁻¹} twist (…, 6, B) for the pose rows Y (16, B) of g = (R, p): ω ↦ Rᵀ ω,
+    v ↦ Rᵀ (v + ω × p)."""
+    B = Y.shape[-1]
+    R, p = Y[:12].reshape(3, 4, B)[:, :3], Y[_COLUMN[3]]
+    moved = twist.copy()
+    moved[..., :3, :] += np.cross(twist[..., 3:, :], p, axis=-2)
+    shape = (*twist.shape[:-2], 2, 3, B)
+    return np.einsum("mrb,...jmb->...jrb", R, moved.reshape(shape)).reshape(twist.shape)
+
+
+def frame_motion_batch(
+    model: Model, q: Array, qd: Array, qdd: Array, body: Sequence[int], offset: Array
+) -> tuple[Array, Array]:
+    """(V^b, V̇^b) (N, F, 6) each for q, qd, qdd (N, nq): the body twists of the frames with
+    pose ``offset`` (F, 4, 4) in the joint frame of joint ``body`` (F,) (−1: the root link,
+    0) and their derivatives. In the root frame, V^s_f = Σⱼ Sⱼ θ̇ⱼ and
+    V̇^s_f = Σⱼ (Sⱼ θ̈ⱼ + [V^s_j, Sⱼ] θ̇ⱼ) over the joints j carrying the frame (Ṡⱼ =
+    ad_{V^s_j} Sⱼ, V^s_j the twist of body j); then V^b = Ad_{g_{0f}⁻¹} V^s_f and, since
+    d/dt Ad_{g⁻¹} V^s = −ad_{V^b} V^b = 0 for the rest, V̇^b = Ad_{g_{0f}⁻¹} V̇^s_f."""
+    pm, N, F = pose_model(model), q.shape[0], len(body)
+    V_out, Vd_out = np.zeros((N, F, 6)), np.zeros((N, F, 6))
+    moving = [f for f in range(F) if body[f] >= 0]
+    if not moving or N == 0:
+        return V_out, Vd_out
+    joints = carrying(model, body)
+    k = len(joints)
+    S_coord = model.coordinate_matrix[joints]
+    A = pm.ancestry[np.ix_(joints, joints)]  # A[i, j]: i carries j, among these joints
+    carry = np.array([pm.ancestry[joints, body[f]] for f in moving])  # (F', k)
+    revolute = pm.revolute[joints, None, None]
+    K_T = _frame_factors(model, [body[f] for f in moving], offset[moving])
+    source = np.searchsorted(joints, [body[f] for f in moving])
+    for rows, X in _pose_rows_of(model, q, joints):
+        b, B = rows.stop - rows.start, X.shape[-1]
+        rates = np.zeros((2, k, B))
+        rates[:, :, :b] = S_coord @ np.stack([qd[rows], qdd[rows]]).transpose(0, 2, 1)
+        theta_d, theta_dd = rates[0, :, None, :], rates[1, :, None, :]
+        omega, p = X[:, _COLUMN[2]], X[:, _COLUMN[3]]
+        S = np.empty((k, 6, B))
+        np.copyto(S[:, 3:], np.where(revolute, omega, 0.0))
+        np.copyto(S[:, :3], np.where(revolute, np.cross(p, omega, axis=1), omega))
+        # the twist of every body, V^s_j = Σ_{i carrying j} Sᵢ θ̇ᵢ
+        W = S * theta_d
+        V = (A.T @ W.reshape(k, 6 * B)).reshape(k, 6, B)
+        # Z_j = Sⱼ θ̈ⱼ + [V^s_j, Sⱼ] θ̇ⱼ, [V, S] = (ω_V × v_S + v_V × ω_S, ω_V × ω_S)
+        bracket = np.empty((k, 6, B))
+        bracket[:, :3] = np.cross(V[:, 3:], S[:, :3], axis=1) + np.cross(V[:, :3], S[:, 3:], axis=1)
+        bracket[:, 3:] = np.cross(V[:, 3:], S[:, 3:], axis=1)
+        Z = S * theta_dd + bracket * theta_d
+        # per frame the sums over its carrying joints, then into its own axes
+        Vs = (carry @ W.reshape(k, 6 * B)).reshape(len(moving), 6, B)
+        Vds = (carry @ Z.reshape(k, 6 * B)).reshape(len(moving), 6, B)
+        Y = times(K_T, X[source], np.empty((len(moving), POSE_ROWS, B)))
+        for r, f in enumerate(moving):
+            both = _to_frame(Y[r], np.stack([Vs[r], Vds[r]]))
+            V_out[rows, f] = both[0, :, :b].T
+            Vd_out[rows, f] = both[1, :, :b].T
+    return V_out, Vd_out

@@ -197,6 +197,11 @@ def frame_acceleration(
     q, qd, qdd = (np.asarray(a, dtype=float) for a in (q, qd, qdd))
     link = model.link(frame)
     body, h = link.body, link.pose
+    if _batch(model, q) is not None and qd.shape == qdd.shape == q.shape:
+        # a batch: the root-frame sums over the carrying joints (urdfdyn.fast_kinematics)
+        flat = [x.reshape(-1, model.nq) for x in (q, qd, qdd)]
+        V, Vd = fast_kinematics.frame_motion_batch(model, *flat, [body], h[None])
+        return V.reshape(*q.shape[:-1], 6), Vd.reshape(*q.shape[:-1], 6)
     if body < 0:
         zero = np.zeros((*q.shape[:-1], 6))
         return zero, zero.copy()
