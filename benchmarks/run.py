@@ -467,6 +467,82 @@ def generated_urdf(parents: list[int], seed: int, name: str) -> str:
     return "\n".join(parts)
 
 
+def other_algorithms(cfg: dict, robots: dict[str, Robot]) -> list[dict]:
+    """The rest of the public API that Pinocchio also computes, batched, against a loop of
+    its call (no targets in the issue: information). The Panda loaded with mimic=False,
+    since several of Pinocchio's algorithms reject mimic joints."""
+    import pinocchio as pin
+
+    rob = robots["panda_free"]
+    n, pm, pd, model = cfg["n"], rob.pm, rob.pd, rob.model
+    (q, qd, qdd), (Q, V, A) = rob.states(n)
+    Ql, Vl, Al = rows(Q), rows(V), rows(A)
+    frame = "panda_hand"
+    fid = pm.getFrameId(frame)
+
+    def loop(call: Callable[..., object], *columns: list[np.ndarray]) -> Callable[[], None]:
+        def run() -> None:
+            for args in zip(*columns, strict=True):
+                call(pm, pd, *args)
+
+        return run
+
+    def velocity(pm, pd, a, b):
+        pin.forwardKinematics(pm, pd, a, b)
+        pin.getFrameVelocity(pm, pd, fid, pin.LOCAL)
+
+    def acceleration(pm, pd, a, b, c):
+        pin.forwardKinematics(pm, pd, a, b, c)
+        pin.getFrameVelocity(pm, pd, fid, pin.LOCAL)
+        pin.getFrameAcceleration(pm, pd, fid, pin.LOCAL)
+
+    def placement(pm, pd, a):
+        pin.framesForwardKinematics(pm, pd, a)
+        return pd.oMf[fid].homogeneous
+
+    cases = [
+        ("gravity_forces", lambda: urdfdyn.gravity_forces(model, q),
+         "computeGeneralizedGravity", loop(pin.computeGeneralizedGravity, Ql)),
+        ("nonlinear_effects", lambda: urdfdyn.nonlinear_effects(model, q, qd),
+         "nonLinearEffects", loop(pin.nonLinearEffects, Ql, Vl)),
+        ("kinetic_energy", lambda: urdfdyn.kinetic_energy(model, q, qd),
+         "computeKineticEnergy", loop(pin.computeKineticEnergy, Ql, Vl)),
+        ("potential_energy", lambda: urdfdyn.potential_energy(model, q),
+         "computePotentialEnergy", loop(pin.computePotentialEnergy, Ql)),
+        ("frame_pose", lambda: urdfdyn.frame_pose(model, q, frame),
+         "framesForwardKinematics + oMf", loop(placement, Ql)),
+        ("spatial_jacobian", lambda: urdfdyn.spatial_jacobian(model, q, frame),
+         "computeFrameJacobian(WORLD)",
+         loop(lambda pm, pd, a: pin.computeFrameJacobian(pm, pd, a, fid, pin.WORLD), Ql)),
+        ("body_jacobian", lambda: urdfdyn.body_jacobian(model, q, frame),
+         "computeFrameJacobian(LOCAL)",
+         loop(lambda pm, pd, a: pin.computeFrameJacobian(pm, pd, a, fid, pin.LOCAL), Ql)),
+        ("frame_velocity", lambda: urdfdyn.frame_velocity(model, q, qd, frame),
+         "forwardKinematics + getFrameVelocity(LOCAL)", loop(velocity, Ql, Vl)),
+        ("frame_acceleration", lambda: urdfdyn.frame_acceleration(model, q, qd, qdd, frame),
+         "forwardKinematics + getFrame{Velocity,Acceleration}(LOCAL)",
+         loop(acceleration, Ql, Vl, Al)),
+    ]
+    results = []
+    for name, ours, pin_name, theirs in cases:
+        t = interleaved({"ud": ours, "pin": theirs}, cfg["reps_other"])
+        entry = {
+            "function": name,
+            "pinocchio": pin_name,
+            "N": n,
+            "urdfdyn_us": med(t["ud"]) / n * 1e6,
+            "pinocchio_us": med(t["pin"]) / n * 1e6,
+        }
+        entry["ratio"] = entry["pinocchio_us"] / entry["urdfdyn_us"]
+        print(
+            f"  {name:20s} urdfdyn {entry['urdfdyn_us']:7.2f} us  pin.{pin_name} loop "
+            f"{entry['pinocchio_us']:7.2f} us  ratio {entry['ratio']:.3g}",
+            flush=True,
+        )
+        results.append(entry)
+    return results
+
+
 def scaling(cfg: dict, outdir: Path) -> dict:
     import pinocchio as pin
 
@@ -660,6 +736,27 @@ def markdown(res: dict) -> str:
             )
             + ".",
         ]
+    if res.get("other"):
+        other = res["other"]
+        lines += [
+            "",
+            "## Other algorithms",
+            "",
+            f"The rest of the public API that Pinocchio also computes, on {fmt_n(other[0]['N'])} "
+            "samples of the Panda loaded with mimic=False (several of Pinocchio's algorithms "
+            "reject mimic joints), frame `panda_hand`: one urdfdyn call on the batch against a "
+            "Python loop of Pinocchio's call, interleaved, medians. No targets in the issue; "
+            "for information.",
+            "",
+            "| function | Pinocchio (loop of) | urdfdyn (µs/sample) | Pinocchio (µs/sample) "
+            "| ratio |",
+            "|---|---|---:|---:|---:|",
+        ]
+        for e in other:
+            lines.append(
+                f"| `{e['function']}` | `{e['pinocchio']}` | {e['urdfdyn_us']:.2f} | "
+                f"{e['pinocchio_us']:.2f} | {e['ratio']:.3g} |"
+            )
     lines += [
         "",
         "## Memory",
@@ -750,6 +847,7 @@ FULL = {
     "n_scal_id": 2000,
     "n_scal_m": 500,
     "reps_scal": 7,
+    "reps_other": 7,
 }
 QUICK = {
     "reps": 3,
@@ -763,6 +861,7 @@ QUICK = {
     "n_scal_id": 200,
     "n_scal_m": 50,
     "reps_scal": 3,
+    "reps_other": 3,
 }
 
 
@@ -802,6 +901,8 @@ def main() -> None:
     print("throughput and latency:", flush=True)
     throughput(table, cfg, robots)
     res["rows"] = table.rows
+    print("other algorithms (information):", flush=True)
+    res["other"] = other_algorithms(cfg, robots)
     print("memory:", flush=True)
     res["memory"] = memory(cfg, panda_path)
     print("scaling:", flush=True)
