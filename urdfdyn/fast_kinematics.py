@@ -17,7 +17,11 @@ with the samples as columns:
   operations on rows;
 - what else is read off a pose is linear in its rows too: the potential energy
   V = −Σᵢ mᵢ gᵀ cᵢ, cᵢ = Rᵢ c'ᵢ + pᵢ, is one dot product of every joint's rows with constant
-  weights; the spatial joint twist is Sᵢ = (pᵢ × ωᵢ, ωᵢ) with ωᵢ = Rᵢ e_z (a slide: (ωᵢ, 0)).
+  weights; the spatial joint twist is Sᵢ = (pᵢ × ωᵢ, ωᵢ) with ωᵢ = Rᵢ e_z (a slide: (ωᵢ, 0));
+- a frame's Jacobian columns, twist and acceleration are sums of these twists over the joints
+  carrying it, in the root frame (V^s = Σ S θ̇, V̇^s = Σ (S θ̈ + [V^s_j, Sⱼ] θ̇)), taken to the
+  frame's own axes at the end (Ad_{g⁻¹}); only the joints carrying a requested frame are
+  computed.
 
 Samples go in chunks of ``CHUNK`` (the rows of a chunk stay near the cache), each computed at
 a width that is a multiple of ``fast.LANES``, so that a sample's result does not depend on

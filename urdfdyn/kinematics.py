@@ -9,6 +9,10 @@ States are batched like everywhere in urdfdyn: ``q`` (..., nq). Frames are named
   (Pinocchio's ``WORLD``);
 - the **body** Jacobian ``J^b = Ad_{g_{0f}^-1} J^s`` gives its body twist ``V^b`` — the
   velocity of the frame origin in the frame's own axes (Pinocchio's ``LOCAL``).
+
+The functions below are the plain products of 4 × 4 and 6 × 6 matrices, joint after joint;
+for a batch (q of more than one axis) poses, Jacobians and frame motion take the chunked
+rows of :mod:`urdfdyn.fast_kinematics`, equal to them to rounding.
 """
 
 from __future__ import annotations
