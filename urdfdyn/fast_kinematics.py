@@ -256,8 +256,9 @@ def jacobians_batch(
     """J (N, F, 6, nq) for q (N, nq) of the frames with pose ``offset`` (F, 4, 4) in the joint
     frame of joint ``body`` (F,) (−1: the root link, J = 0): the spatial J^s, column k
     Σᵢ Sᵢ S_coord[i, k] over the joints i carrying the frame, Sᵢ = (pᵢ × ωᵢ, ωᵢ) (a slide:
-    (ωᵢ, 0)), ωᵢ = Rᵢ e_z in C'ᵢ; with ``local`` the body J^b = Ad_{g_{0f}⁻¹} J^s, each Sᵢ
-    taken to the frame first: ω ↦ Rᵀ ω, v ↦ Rᵀ (v + ω × p) for g_{0f} = (R, p)."""
+    (ωᵢ, 0)), ωᵢ = Rᵢ e_z in C'ᵢ; with ``local`` the body J^b = Ad_{g_{0f}⁻¹} J^s, each
+    joint's twist seen from the frame g_{0f} = (R_f, p_f): (d' × ω', ω') with ω' = R_fᵀ ωᵢ and
+    d' = R_fᵀ (pᵢ − p_f) (a slide: (ω', 0))."""
     pm, N, nq, F = pose_model(model), q.shape[0], model.nq, len(body)
     out = np.zeros((N, F, 6, nq))
     moving = [f for f in range(F) if body[f] >= 0]
@@ -274,22 +275,27 @@ def jacobians_batch(
     for rows, X in _pose_rows_of(model, q, joints):
         b, B = rows.stop - rows.start, X.shape[-1]
         omega, p = X[:, _COLUMN[2]], X[:, _COLUMN[3]]
-        # Sᵢ = (p × ω, ω), or (ω, 0) for a slide
         S = np.empty((k, 6, B))
-        np.copyto(S[:, 3:], np.where(revolute, omega, 0.0))
-        np.copyto(S[:, :3], np.where(revolute, np.cross(p, omega, axis=1), omega))
         if not local:
+            # Sᵢ = (p × ω, ω), or (ω, 0) for a slide
+            np.copyto(S[:, 3:], np.where(revolute, omega, 0.0))
+            np.copyto(S[:, :3], np.where(revolute, np.cross(p, omega, axis=1), omega))
             J = np.matmul(carry, S.reshape(k, 6 * B)).reshape(len(moving), nq, 6, B)
         else:
-            # per frame, the twists in its axes about its origin, then the same columns
+            # per frame (R_f, p_f), the twists in its axes about its origin: with
+            # ω' = R_fᵀ ω and d' = R_fᵀ (p − p_f), (d' × ω', ω'), or (ω', 0) for a slide
             Y = times(K_T, X[source], np.empty((len(moving), POSE_ROWS, B)))
             J = np.empty((len(moving), nq, 6, B))
+            pair = np.empty((k, 2, 3, B))
+            np.copyto(pair[:, 0], omega)
             for r in range(len(moving)):
                 R_f, p_f = Y[r, :12].reshape(3, 4, B)[:, :3], Y[r, _COLUMN[3]]
-                moved = S.copy()
-                moved[:, :3] += np.cross(S[:, 3:], p_f[None], axis=1)
-                S_f = np.einsum("mrb,kjmb->kjrb", R_f, moved.reshape(k, 2, 3, B))
-                np.matmul(carry[r], S_f.reshape(k, 6 * B), J[r].reshape(nq, 6 * B))
+                np.subtract(p, p_f, pair[:, 1])
+                turned = np.einsum("mrb,kjmb->kjrb", R_f, pair)
+                omega_f, d_f = turned[:, 0], turned[:, 1]
+                np.copyto(S[:, 3:], np.where(revolute, omega_f, 0.0))
+                np.copyto(S[:, :3], np.where(revolute, np.cross(d_f, omega_f, axis=1), omega_f))
+                np.matmul(carry[r], S.reshape(k, 6 * B), J[r].reshape(nq, 6 * B))
         out[rows, moving] = J[..., :b].transpose(3, 0, 2, 1)
     return out
 
