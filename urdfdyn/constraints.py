@@ -50,6 +50,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .dynamics import GRAVITY, batch_states, cholesky_solve, nonlinear_effects
 from .errors import UrdfdynError
+from .fast_kinematics import frame_motion_batch
 from .kinematics import forward_pass, frame_poses, jacobians
 from .lagrangian import mass_matrix
 from .model import Model
@@ -103,6 +104,15 @@ def _frame_motion(model: Model, q: Array, qd: Array, frames: Sequence[str]) -> _
     q, qd = batch_states(model, q=q, qd=qd)
     g = frame_poses(model, q, frames)
     Jb = jacobians(model, q, frames, body=True)
+    if q.ndim >= 2 and model.n_joints:
+        # a batch: the twists and their derivatives at q̈ = 0 from the root-frame sums over
+        # the carrying joints (urdfdyn.fast_kinematics)
+        body = [model.link(name).body for name in frames]
+        offset = np.array([model.link(name).pose for name in frames]).reshape(-1, 4, 4)
+        flat = q.reshape(-1, model.nq), qd.reshape(-1, model.nq)
+        V, Vd = frame_motion_batch(model, *flat, np.zeros_like(flat[0]), body, offset)
+        shape = (*q.shape[:-1], len(frames), 6)
+        return _FrameMotion(g, Jb, V.reshape(shape), Vd.reshape(shape))
     # One forward pass with q̈ = 0 and no gravity: V̇ is then the velocity-product term only.
     fp = forward_pass(model, model.joint_positions(q), model.joint_rates(qd))
     V = np.zeros((*q.shape[:-1], len(frames), 6))
