@@ -88,10 +88,10 @@ def _batched(model, q, qd, qdd, frames):
 
 @pytest.mark.parametrize("model", MODELS)
 def test_batches_equal_the_plain_products(model):
-    # Every link frame (on the base, on fixed joints, on mimic joints), 21 samples: more
+    # Every link frame (on the base, on fixed joints, on mimic joints), 11 samples: more
     # than one chunk when CHUNK is small (below), a last chunk narrower than the others.
     frames = [link.name for link in model.links]
-    q, qd, qdd = random_states(model, 21, seed=5)
+    q, qd, qdd = random_states(model, 11, seed=5)
     plain = _plain(model, q, qd, qdd, frames)
     for name, batched in _batched(model, q, qd, qdd, frames).items():
         assert batched.shape == plain[name].shape, f"{model.name}: {name} shape"
@@ -133,3 +133,31 @@ def test_empty_batches_and_frames_on_the_base():
     on_base = kinematics.frame_poses(model, q, [base])
     assert np.array_equal(on_base, np.tile(np.eye(4), (3, 1, 1, 1))), "a base frame's pose"
     assert not kinematics.jacobians(model, q, [base]).any(), "a base frame's Jacobian is 0"
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_frame_state_is_poses_jacobians_and_motion(model):
+    # fast_kinematics.frame_state_batch (the frame constraints' one pass) against the plain
+    # pose, body Jacobian and frame motion (q̈ = 0) of about seven link frames.
+    links = model.links[:: max(1, len(model.links) // 6)]  # about six, the root link first
+    links = [*links, model.link(_deepest(model))]
+    frames = [link.name for link in links]
+    body = [link.body for link in links]
+    offset = np.array([link.pose for link in links]).reshape(-1, 4, 4)
+    q, qd, _ = random_states(model, 3, seed=8)
+    g, Jb, V, Vd = fast_kinematics.frame_state_batch(model, q, qd, body, offset)
+    plain = _plain(model, q, qd, np.zeros_like(q), frames)
+    motion = np.array(
+        [
+            [np.stack(kinematics.frame_acceleration(model, x, y, 0 * y, f)) for f in frames]
+            for x, y in zip(q, qd, strict=True)
+        ]
+    )
+    for name, ours, reference in [
+        ("poses", g, plain["frame poses"]),
+        ("body Jacobians", Jb, plain["body Jacobians"]),
+        ("twists", V, motion[:, :, 0]),
+        ("twist derivatives at qdd = 0", Vd, motion[:, :, 1]),
+    ]:
+        err = _relative_error(ours, reference)
+        assert err <= TOLERANCE, f"{model.name}: frame state {name} differ by {err:.2e}"

@@ -50,7 +50,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .dynamics import GRAVITY, batch_states, cholesky_solve, nonlinear_effects
 from .errors import UrdfdynError
-from .fast_kinematics import frame_motion_batch
+from .fast_kinematics import frame_state_batch
 from .kinematics import forward_pass, frame_poses, jacobians
 from .lagrangian import mass_matrix
 from .model import Model
@@ -102,17 +102,22 @@ class _FrameMotion:
 
 def _frame_motion(model: Model, q: Array, qd: Array, frames: Sequence[str]) -> _FrameMotion:
     q, qd = batch_states(model, q=q, qd=qd)
-    g = frame_poses(model, q, frames)
-    Jb = jacobians(model, q, frames, body=True)
     if q.ndim >= 2 and model.n_joints:
-        # a batch: the twists and their derivatives at q̈ = 0 from the root-frame sums over
-        # the carrying joints (urdfdyn.fast_kinematics)
+        # a batch: poses, body Jacobians, twists and their derivatives at q̈ = 0 from one
+        # pass over the poses of the carrying joints (urdfdyn.fast_kinematics)
         body = [model.link(name).body for name in frames]
         offset = np.array([model.link(name).pose for name in frames]).reshape(-1, 4, 4)
         flat = q.reshape(-1, model.nq), qd.reshape(-1, model.nq)
-        V, Vd = frame_motion_batch(model, *flat, np.zeros_like(flat[0]), body, offset)
-        shape = (*q.shape[:-1], len(frames), 6)
-        return _FrameMotion(g, Jb, V.reshape(shape), Vd.reshape(shape))
+        g, Jb, V, Vd = frame_state_batch(model, *flat, body, offset)
+        batch, F = q.shape[:-1], len(frames)
+        return _FrameMotion(
+            g.reshape(*batch, F, 4, 4),
+            Jb.reshape(*batch, F, 6, model.nq),  # type: ignore[union-attr]
+            V.reshape(*batch, F, 6),
+            Vd.reshape(*batch, F, 6),
+        )
+    g = frame_poses(model, q, frames)
+    Jb = jacobians(model, q, frames, body=True)
     # One forward pass with q̈ = 0 and no gravity: V̇ is then the velocity-product term only.
     fp = forward_pass(model, model.joint_positions(q), model.joint_rates(qd))
     V = np.zeros((*q.shape[:-1], len(frames), 6))
@@ -427,12 +432,20 @@ def _factor_operational(
     k = G.shape[-1]
     if damping is not None:
         G = G + float(damping) * np.eye(k)  # (A M⁻¹ Aᵀ + ε I)
+    return Y, _factor_checked(G, damping is None, rcond)
+
+
+def _factor_checked(G: Array, check: bool, rcond: float) -> Array:
+    """L_G (..., k, k), the Cholesky factor of G = A M⁻¹ Aᵀ (+ ε I) (its lower triangle
+    read). Raises SingularConstraintError when G is singular, or (``check``) when a pivot has
+    L_G[i, i]² ≤ rcond · G[i, i]: row i depends on the rows before it."""
+    k = G.shape[-1]
     hint = "redundant constraints? pass damping=eps for a damped solve"
     try:
         LG = np.linalg.cholesky(G)
     except np.linalg.LinAlgError:
         raise SingularConstraintError(f"A M^-1 A^T ({k}x{k}) is singular ({hint})") from None
-    if damping is None:
+    if check:
         ratio = np.diagonal(LG, axis1=-2, axis2=-1) ** 2 / np.diagonal(G, axis1=-2, axis2=-1)
         if not np.all(ratio > rcond):
             bad = np.argwhere(~(ratio > rcond))[0]
@@ -441,7 +454,7 @@ def _factor_operational(
                 f"A M^-1 A^T ({k}x{k}) is singular{where}: constraint row {int(bad[-1])} "
                 f"depends on the rows before it ({hint})"
             )
-    return Y, LG
+    return LG
 
 
 def constrained_forward_dynamics(
@@ -460,7 +473,8 @@ def constrained_forward_dynamics(
 
         λ = (A M⁻¹ Aᵀ)⁻¹ (A M⁻¹ (τ − C q̇ − N) + Ȧ q̇),   q̈ = M⁻¹ (τ − C q̇ − N − Aᵀ λ),
 
-    by a Cholesky factorization of M and of A M⁻¹ Aᵀ, no inverses, batched. λ lives in the
+    by one solve with M per sample (LAPACK, for the unconstrained q̈ and M⁻¹ Aᵀ together) and a
+    Cholesky factorization of A M⁻¹ Aᵀ, no inverses, batched. λ lives in the
     constraint's rows (see each kind for axes); Pinocchio's multipliers are −λ. Raises
     :class:`SingularConstraintError` if A M⁻¹ Aᵀ is singular (redundant rows) unless
     ``damping=ε`` is given, which solves with (A M⁻¹ Aᵀ + ε I) instead (then A q̈ + Ȧ q̇ =
@@ -472,13 +486,18 @@ def constrained_forward_dynamics(
         drift = drift + np.asarray(drift_offset, dtype=float)
     M = mass_matrix(model, q)
     bias = nonlinear_effects(model, q, qd, gravity)  # C q̇ + N
-    L = np.linalg.cholesky(M)  # M = L Lᵀ
-    a0 = cholesky_solve(L, tau - bias)  # unconstrained q̈ = M⁻¹ (τ − C q̇ − N)
-    _, LG = _factor_operational(L, A, damping, rcond)
+    # M⁻¹ [τ − C q̇ − N | Aᵀ] (..., nq, 1 + k): one LAPACK solve per sample gives the
+    # unconstrained q̈ and M⁻¹ Aᵀ
+    X = np.linalg.solve(M, np.concatenate([(tau - bias)[..., None], np.swapaxes(A, -1, -2)], -1))
+    a0, W = X[..., 0], X[..., 1:]
+    G = A @ W  # A M⁻¹ Aᵀ
+    if damping is not None:
+        G = G + float(damping) * np.eye(G.shape[-1])  # (A M⁻¹ Aᵀ + ε I)
+    LG = _factor_checked(G, damping is None, rcond)
     # λ = (A M⁻¹ Aᵀ)⁻¹ (A M⁻¹ (τ − C q̇ − N) + Ȧ q̇)
     lam = cholesky_solve(LG, (A @ a0[..., None])[..., 0] + drift)
     # q̈ = M⁻¹ (τ − C q̇ − N) − M⁻¹ Aᵀ λ
-    qdd = a0 - cholesky_solve(L, (np.swapaxes(A, -1, -2) @ lam[..., None])[..., 0])
+    qdd = a0 - (W @ lam[..., None])[..., 0]
     return qdd, lam
 
 

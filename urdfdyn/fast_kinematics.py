@@ -250,6 +250,90 @@ def potential_energy_batch(model: Model, q: Array, gravity: ArrayLike) -> Array:
     return V
 
 
+class _Frames:
+    """The constants of a call for the frames with pose ``offset`` (F, 4, 4) in the joint
+    frame of joint ``body`` (F,) (−1: on the root link): ``moving`` the frames that move,
+    ``joints`` (k,) the joints carrying them, ``carry`` (F', k) whether each carries each
+    moving frame and ``columns`` (F', nq, k) the same weighted by the coordinate matrix (the
+    frame's Jacobian columns from the joint twists), ``ancestry`` (k, k) among the joints,
+    ``revolute`` (k, 1, 1), ``factor_t`` (F', 4, 4) the right factors C'_body -> frame,
+    ``source`` (F',) the row of each moving frame's body among ``joints``."""
+
+    def __init__(self, model: Model, body: Sequence[int], offset: Array) -> None:
+        pm = pose_model(model)
+        self.moving = [f for f in range(len(body)) if body[f] >= 0]
+        bodies = [body[f] for f in self.moving]
+        self.joints = carrying(model, body)
+        self.carry = pm.ancestry[self.joints][:, bodies].T.copy()
+        S_coord = model.coordinate_matrix[self.joints]
+        self.columns = self.carry[:, None, :] * S_coord.T[None, :, :]
+        self.ancestry = pm.ancestry[np.ix_(self.joints, self.joints)]
+        self.revolute = pm.revolute[self.joints, None, None]
+        self.coordinate = S_coord
+        self.factor_t = _frame_factors(model, bodies, offset[self.moving]) if bodies else None
+        self.source = np.searchsorted(self.joints, bodies)
+
+    def twists(self, X: Array) -> Array:
+        """Sᵢ (k, 6, B) in the root frame from the pose rows X (k, 16, B): (p × ω, ω), or
+        (ω, 0) for a slide, ω = R e_z."""
+        omega, p = X[:, _COLUMN[2]], X[:, _COLUMN[3]]
+        S = np.empty((len(self.joints), 6, X.shape[-1]))
+        np.copyto(S[:, 3:], np.where(self.revolute, omega, 0.0))
+        np.copyto(S[:, :3], np.where(self.revolute, np.cross(p, omega, axis=1), omega))
+        return S
+
+    def poses(self, X: Array) -> Array:
+        """The pose rows (F', 16, B) of the moving frames."""
+        out = np.zeros((len(self.moving), POSE_ROWS, X.shape[-1]))
+        out[:, 15] = 1.0
+        return times(self.factor_t, X[self.source], out)
+
+    def twists_seen_from(self, Y: Array, X: Array) -> Array:
+        """The joint twists (k, 6, B) in the axes of the frame with pose rows Y (16, B),
+        (R_f, p_f), about its origin: (d' × ω', ω') with ω' = R_fᵀ ω, d' = R_fᵀ (p − p_f)
+        (a slide: (ω', 0))."""
+        B = X.shape[-1]
+        R_f, p_f = Y[:12].reshape(3, 4, B)[:, :3], Y[_COLUMN[3]]
+        pair = np.empty((len(self.joints), 2, 3, B))
+        np.copyto(pair[:, 0], X[:, _COLUMN[2]])
+        np.subtract(X[:, _COLUMN[3]], p_f, pair[:, 1])
+        turned = np.einsum("mrb,kjmb->kjrb", R_f, pair)
+        omega_f, d_f = turned[:, 0], turned[:, 1]
+        S = np.empty((len(self.joints), 6, B))
+        np.copyto(S[:, 3:], np.where(self.revolute, omega_f, 0.0))
+        np.copyto(S[:, :3], np.where(self.revolute, np.cross(d_f, omega_f, axis=1), omega_f))
+        return S
+
+    def motion(self, S: Array, theta_d: Array, theta_dd: Array) -> tuple[Array, Array]:
+        """(V^s_f, V̇^s_f) (F', 6, B) of the moving frames from the joint twists S (k, 6, B)
+        and rates θ̇, θ̈ (k, B): Σⱼ Sⱼ θ̇ⱼ and Σⱼ (Sⱼ θ̈ⱼ + [V^s_j, Sⱼ] θ̇ⱼ) over the joints
+        carrying each, V^s_j = Σ_{i carrying j} Sᵢ θ̇ᵢ the twist of body j (Ṡⱼ = ad_{V^s_j} Sⱼ),
+        [V, S] = (ω_V × v_S + v_V × ω_S, ω_V × ω_S)."""
+        k, _, B = S.shape
+        W = S * theta_d[:, None, :]
+        V = (self.ancestry.T @ W.reshape(k, 6 * B)).reshape(k, 6, B)
+        bracket = np.empty((k, 6, B))
+        np.add(
+            np.cross(V[:, 3:], S[:, :3], axis=1), np.cross(V[:, :3], S[:, 3:], axis=1),
+            bracket[:, :3],
+        )
+        bracket[:, 3:] = np.cross(V[:, 3:], S[:, 3:], axis=1)
+        Z = S * theta_dd[:, None, :] + bracket * theta_d[:, None, :]
+        F = len(self.moving)
+        Vs = (self.carry @ W.reshape(k, 6 * B)).reshape(F, 6, B)
+        Vds = (self.carry @ Z.reshape(k, 6 * B)).reshape(F, 6, B)
+        return Vs, Vds
+
+    def rates(self, rows: slice, B: int, *qs: Array) -> list[Array]:
+        """θ̇-like rows (k, B) of each (N, nq) array in qs for the chunk's samples (0 past)."""
+        out = []
+        for x in qs:
+            r = np.zeros((len(self.joints), B))
+            r[:, : rows.stop - rows.start] = self.coordinate @ x[rows].T
+            out.append(r)
+        return out
+
+
 def jacobians_batch(
     model: Model, q: Array, body: Sequence[int], offset: Array, local: bool = False
 ) -> Array:
@@ -257,46 +341,25 @@ def jacobians_batch(
     frame of joint ``body`` (F,) (−1: the root link, J = 0): the spatial J^s, column k
     Σᵢ Sᵢ S_coord[i, k] over the joints i carrying the frame, Sᵢ = (pᵢ × ωᵢ, ωᵢ) (a slide:
     (ωᵢ, 0)), ωᵢ = Rᵢ e_z in C'ᵢ; with ``local`` the body J^b = Ad_{g_{0f}⁻¹} J^s, each
-    joint's twist seen from the frame g_{0f} = (R_f, p_f): (d' × ω', ω') with ω' = R_fᵀ ωᵢ and
-    d' = R_fᵀ (pᵢ − p_f) (a slide: (ω', 0))."""
-    pm, N, nq, F = pose_model(model), q.shape[0], model.nq, len(body)
+    joint's twist seen from the frame (:meth:`_Frames.twists_seen_from`)."""
+    N, nq, F = q.shape[0], model.nq, len(body)
     out = np.zeros((N, F, 6, nq))
-    moving = [f for f in range(F) if body[f] >= 0]
-    if not moving or N == 0:
+    fr = _Frames(model, body, offset)
+    if not fr.moving or N == 0:
         return out
-    # only the joints carrying a frame; per frame (nq, k) = (S_coord ∘ A[:, body])ᵀ over them
-    joints = carrying(model, body)
-    k = len(joints)
-    S_coord = model.coordinate_matrix[joints]
-    carry = np.array([(pm.ancestry[joints, body[f], None] * S_coord).T for f in moving])
-    revolute = pm.revolute[joints, None, None]
-    K_T = _frame_factors(model, [body[f] for f in moving], offset[moving])
-    source = np.searchsorted(joints, [body[f] for f in moving])
-    for rows, X in _pose_rows_of(model, q, joints):
+    k = len(fr.joints)
+    for rows, X in _pose_rows_of(model, q, fr.joints):
         b, B = rows.stop - rows.start, X.shape[-1]
-        omega, p = X[:, _COLUMN[2]], X[:, _COLUMN[3]]
-        S = np.empty((k, 6, B))
         if not local:
-            # Sᵢ = (p × ω, ω), or (ω, 0) for a slide
-            np.copyto(S[:, 3:], np.where(revolute, omega, 0.0))
-            np.copyto(S[:, :3], np.where(revolute, np.cross(p, omega, axis=1), omega))
-            J = np.matmul(carry, S.reshape(k, 6 * B)).reshape(len(moving), nq, 6, B)
+            S = fr.twists(X).reshape(k, 6 * B)
+            J = np.matmul(fr.columns, S).reshape(len(fr.moving), nq, 6, B)
         else:
-            # per frame (R_f, p_f), the twists in its axes about its origin: with
-            # ω' = R_fᵀ ω and d' = R_fᵀ (p − p_f), (d' × ω', ω'), or (ω', 0) for a slide
-            Y = times(K_T, X[source], np.empty((len(moving), POSE_ROWS, B)))
-            J = np.empty((len(moving), nq, 6, B))
-            pair = np.empty((k, 2, 3, B))
-            np.copyto(pair[:, 0], omega)
-            for r in range(len(moving)):
-                R_f, p_f = Y[r, :12].reshape(3, 4, B)[:, :3], Y[r, _COLUMN[3]]
-                np.subtract(p, p_f, pair[:, 1])
-                turned = np.einsum("mrb,kjmb->kjrb", R_f, pair)
-                omega_f, d_f = turned[:, 0], turned[:, 1]
-                np.copyto(S[:, 3:], np.where(revolute, omega_f, 0.0))
-                np.copyto(S[:, :3], np.where(revolute, np.cross(d_f, omega_f, axis=1), omega_f))
-                np.matmul(carry[r], S.reshape(k, 6 * B), J[r].reshape(nq, 6 * B))
-        out[rows, moving] = J[..., :b].transpose(3, 0, 2, 1)
+            Y = fr.poses(X)
+            J = np.empty((len(fr.moving), nq, 6, B))
+            for r in range(len(fr.moving)):
+                S_f = fr.twists_seen_from(Y[r], X).reshape(k, 6 * B)
+                np.matmul(fr.columns[r], S_f, J[r].reshape(nq, 6 * B))
+        out[rows, fr.moving] = J[..., :b].transpose(3, 0, 2, 1)
     return out
 
 
@@ -316,46 +379,46 @@ def frame_motion_batch(
 ) -> tuple[Array, Array]:
     """(V^b, V̇^b) (N, F, 6) each for q, qd, qdd (N, nq): the body twists of the frames with
     pose ``offset`` (F, 4, 4) in the joint frame of joint ``body`` (F,) (−1: the root link,
-    0) and their derivatives. In the root frame, V^s_f = Σⱼ Sⱼ θ̇ⱼ and
-    V̇^s_f = Σⱼ (Sⱼ θ̈ⱼ + [V^s_j, Sⱼ] θ̇ⱼ) over the joints j carrying the frame (Ṡⱼ =
-    ad_{V^s_j} Sⱼ, V^s_j the twist of body j); then V^b = Ad_{g_{0f}⁻¹} V^s_f and, since
-    d/dt Ad_{g⁻¹} V^s = −ad_{V^b} V^b = 0 for the rest, V̇^b = Ad_{g_{0f}⁻¹} V̇^s_f."""
-    pm, N, F = pose_model(model), q.shape[0], len(body)
+    0) and their derivatives: V^s_f and V̇^s_f in the root frame (:meth:`_Frames.motion`),
+    then V^b = Ad_{g_{0f}⁻¹} V^s_f and, since d/dt Ad_{g⁻¹} V^s = −ad_{V^b} V^b = 0 for the
+    rest, V̇^b = Ad_{g_{0f}⁻¹} V̇^s_f."""
+    state = frame_state_batch(model, q, qd, body, offset, qdd=qdd, jacobians=False)
+    return state[2], state[3]
+
+
+def frame_state_batch(
+    model: Model,
+    q: Array,
+    qd: Array,
+    body: Sequence[int],
+    offset: Array,
+    qdd: Array | None = None,
+    jacobians: bool = True,
+) -> tuple[Array, Array | None, Array, Array]:
+    """(g_{0f} (N, F, 4, 4), J^b (N, F, 6, nq) or None, V^b (N, F, 6), V̇^b (N, F, 6)) of the
+    frames with pose ``offset`` (F, 4, 4) in the joint frame of joint ``body`` (F,), for q, qd
+    (and qdd, else 0) (N, nq), from one pass over the poses (what a frame constraint reads)."""
+    N, nq, F = q.shape[0], model.nq, len(body)
+    g = np.empty((N, F, 4, 4))
+    g[:] = offset  # the frames on the root link (the others are overwritten)
+    Jb = np.zeros((N, F, 6, nq)) if jacobians else None
     V_out, Vd_out = np.zeros((N, F, 6)), np.zeros((N, F, 6))
-    moving = [f for f in range(F) if body[f] >= 0]
-    if not moving or N == 0:
-        return V_out, Vd_out
-    joints = carrying(model, body)
-    k = len(joints)
-    S_coord = model.coordinate_matrix[joints]
-    A = pm.ancestry[np.ix_(joints, joints)]  # A[i, j]: i carries j, among these joints
-    carry = np.array([pm.ancestry[joints, body[f]] for f in moving])  # (F', k)
-    revolute = pm.revolute[joints, None, None]
-    K_T = _frame_factors(model, [body[f] for f in moving], offset[moving])
-    source = np.searchsorted(joints, [body[f] for f in moving])
-    for rows, X in _pose_rows_of(model, q, joints):
+    fr = _Frames(model, body, offset)
+    if not fr.moving or N == 0:
+        return g, Jb, V_out, Vd_out
+    k, flat = len(fr.joints), g.reshape(N, F, POSE_ROWS)
+    for rows, X in _pose_rows_of(model, q, fr.joints):
         b, B = rows.stop - rows.start, X.shape[-1]
-        rates = np.zeros((2, k, B))
-        rates[:, :, :b] = S_coord @ np.stack([qd[rows], qdd[rows]]).transpose(0, 2, 1)
-        theta_d, theta_dd = rates[0, :, None, :], rates[1, :, None, :]
-        omega, p = X[:, _COLUMN[2]], X[:, _COLUMN[3]]
-        S = np.empty((k, 6, B))
-        np.copyto(S[:, 3:], np.where(revolute, omega, 0.0))
-        np.copyto(S[:, :3], np.where(revolute, np.cross(p, omega, axis=1), omega))
-        # the twist of every body, V^s_j = Σ_{i carrying j} Sᵢ θ̇ᵢ
-        W = S * theta_d
-        V = (A.T @ W.reshape(k, 6 * B)).reshape(k, 6, B)
-        # Z_j = Sⱼ θ̈ⱼ + [V^s_j, Sⱼ] θ̇ⱼ, [V, S] = (ω_V × v_S + v_V × ω_S, ω_V × ω_S)
-        bracket = np.empty((k, 6, B))
-        bracket[:, :3] = np.cross(V[:, 3:], S[:, :3], axis=1) + np.cross(V[:, :3], S[:, 3:], axis=1)
-        bracket[:, 3:] = np.cross(V[:, 3:], S[:, 3:], axis=1)
-        Z = S * theta_dd + bracket * theta_d
-        # per frame the sums over its carrying joints, then into its own axes
-        Vs = (carry @ W.reshape(k, 6 * B)).reshape(len(moving), 6, B)
-        Vds = (carry @ Z.reshape(k, 6 * B)).reshape(len(moving), 6, B)
-        Y = times(K_T, X[source], np.empty((len(moving), POSE_ROWS, B)))
-        for r, f in enumerate(moving):
+        theta_d, theta_dd = fr.rates(rows, B, qd, np.zeros_like(qd) if qdd is None else qdd)
+        Y = fr.poses(X)
+        flat[rows, fr.moving] = Y[..., :b].transpose(2, 0, 1)
+        Vs, Vds = fr.motion(fr.twists(X), theta_d, theta_dd)
+        for r, f in enumerate(fr.moving):
             both = _to_frame(Y[r], np.stack([Vs[r], Vds[r]]))
             V_out[rows, f] = both[0, :, :b].T
             Vd_out[rows, f] = both[1, :, :b].T
-    return V_out, Vd_out
+            if Jb is not None:
+                S_f = fr.twists_seen_from(Y[r], X).reshape(k, 6 * B)
+                J = (fr.columns[r] @ S_f).reshape(nq, 6, B)
+                Jb[rows, f] = J[..., :b].transpose(2, 1, 0)
+    return g, Jb, V_out, Vd_out
