@@ -523,6 +523,34 @@ def other_algorithms(cfg: dict, robots: dict[str, Robot]) -> list[dict]:
          "forwardKinematics + getFrame{Velocity,Acceleration}(LOCAL)",
          loop(acceleration, Ql, Vl, Al)),
     ]
+    # constrained forward dynamics: panda_hand welded to the world (Pinocchio: CONTACT_6D in
+    # LOCAL, exact solve), as in tests/test_constraints.py
+    tau = np.random.default_rng(2).normal(size=q.shape) * 5
+    Tl = rows(np.array([rob.oracle.v(x) for x in tau]))
+    hand = pm.frames[fid]
+    pin.framesForwardKinematics(pm, pd, Ql[0])
+    contact = pin.RigidConstraintModel(
+        pin.ContactType.CONTACT_6D, pm, hand.parentJoint, hand.placement, 0, pd.oMf[fid],
+        pin.ReferenceFrame.LOCAL,
+    )
+    contacts, contact_datas = pin.StdVec_RigidConstraintModel(), pin.StdVec_RigidConstraintData()
+    contacts.append(contact)
+    contact_datas.append(contact.createData())
+    pin.initConstraintDynamics(pm, pd, contacts, contact_datas)
+    prox = pin.ProximalSettings(1e-14, 0.0, 1)
+    weld = urdfdyn.Weld(model, frame)
+
+    def constrained(pm, pd, a, b, c):
+        pin.constraintDynamics(pm, pd, a, b, c, contacts, contact_datas, prox)
+
+    cases.append(
+        (
+            "constrained_forward_dynamics (Weld)",
+            lambda: urdfdyn.constrained_forward_dynamics(model, q, qd, tau, weld),
+            "constraintDynamics(CONTACT_6D, LOCAL)",
+            loop(constrained, Ql, Vl, Tl),
+        )
+    )
     results = []
     for name, ours, pin_name, theirs in cases:
         t = interleaved({"ud": ours, "pin": theirs}, cfg["reps_other"])
