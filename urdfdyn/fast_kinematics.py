@@ -70,6 +70,23 @@ def times(K_T: Array, X: Array, out: Array) -> Array:
     return out
 
 
+def cross_rows(a: Array, b: Array) -> Array:
+    """a × b (…, 3, B) for vectors stored as 3 rows over the samples (…, 3, B), broadcast:
+    each component a product pair of rows (np.cross moves the axis last and loops over
+    triples: 5 times as slow here).
+
+    >>> cross_rows(np.array([[1.0], [0.0], [0.0]]), np.array([[0.0], [1.0], [0.0]]))[:, 0]
+    array([0., 0., 1.])
+    """
+    shape = np.broadcast_shapes(a.shape, b.shape)
+    out, t = np.empty(shape), np.empty((*shape[:-2], shape[-1]))
+    for i, (j, k) in enumerate(((1, 2), (2, 0), (0, 1))):
+        np.multiply(a[..., j, :], b[..., k, :], out[..., i, :])
+        np.multiply(a[..., k, :], b[..., j, :], t)
+        np.subtract(out[..., i, :], t, out[..., i, :])
+    return out
+
+
 @dataclass(frozen=True)
 class PoseModel:
     """Constants of the chunked poses (n moving joints).
@@ -279,7 +296,7 @@ class _Frames:
         omega, p = X[:, _COLUMN[2]], X[:, _COLUMN[3]]
         S = np.empty((len(self.joints), 6, X.shape[-1]))
         np.copyto(S[:, 3:], np.where(self.revolute, omega, 0.0))
-        np.copyto(S[:, :3], np.where(self.revolute, np.cross(p, omega, axis=1), omega))
+        np.copyto(S[:, :3], np.where(self.revolute, cross_rows(p, omega), omega))
         return S
 
     def poses(self, X: Array) -> Array:
@@ -301,7 +318,7 @@ class _Frames:
         omega_f, d_f = turned[:, 0], turned[:, 1]
         S = np.empty((len(self.joints), 6, B))
         np.copyto(S[:, 3:], np.where(self.revolute, omega_f, 0.0))
-        np.copyto(S[:, :3], np.where(self.revolute, np.cross(d_f, omega_f, axis=1), omega_f))
+        np.copyto(S[:, :3], np.where(self.revolute, cross_rows(d_f, omega_f), omega_f))
         return S
 
     def motion(self, S: Array, theta_d: Array, theta_dd: Array) -> tuple[Array, Array]:
@@ -313,11 +330,8 @@ class _Frames:
         W = S * theta_d[:, None, :]
         V = (self.ancestry.T @ W.reshape(k, 6 * B)).reshape(k, 6, B)
         bracket = np.empty((k, 6, B))
-        np.add(
-            np.cross(V[:, 3:], S[:, :3], axis=1), np.cross(V[:, :3], S[:, 3:], axis=1),
-            bracket[:, :3],
-        )
-        bracket[:, 3:] = np.cross(V[:, 3:], S[:, 3:], axis=1)
+        np.add(cross_rows(V[:, 3:], S[:, :3]), cross_rows(V[:, :3], S[:, 3:]), bracket[:, :3])
+        bracket[:, 3:] = cross_rows(V[:, 3:], S[:, 3:])
         Z = S * theta_dd[:, None, :] + bracket * theta_d[:, None, :]
         F = len(self.moving)
         Vs = (self.carry @ W.reshape(k, 6 * B)).reshape(F, 6, B)
@@ -369,7 +383,7 @@ def _to_frame(Y: Array, twist: Array) -> Array:
     B = Y.shape[-1]
     R, p = Y[:12].reshape(3, 4, B)[:, :3], Y[_COLUMN[3]]
     moved = twist.copy()
-    moved[..., :3, :] += np.cross(twist[..., 3:, :], p, axis=-2)
+    moved[..., :3, :] += cross_rows(twist[..., 3:, :], p)
     shape = (*twist.shape[:-2], 2, 3, B)
     return np.einsum("mrb,...jmb->...jrb", R, moved.reshape(shape)).reshape(twist.shape)
 
