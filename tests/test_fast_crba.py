@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from measure import relative_error as _relative_error
 from notes_robots import ROBOTS_DIR
 from reuse import check_alone_then_in_two_threads
 from robotdata import example_robot_urdfs
@@ -45,14 +46,6 @@ def _loadable():
 
 
 MODELS = _loadable()
-
-
-def _relative_error(ours, reference):
-    """max |ours − ref| over the scale of the quantity (its largest entry, at least 1)."""
-    if ours.size == 0:
-        return 0.0
-    scale = max(1.0, float(np.max(np.abs(reference))))
-    return float(np.max(np.abs(ours - reference))) / scale
 
 
 @pytest.mark.parametrize("model", MODELS)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from measure import relative_error as _relative_error
 from robotdata import example_robot_urdfs
 
 import urdfdyn
@@ -33,14 +34,6 @@ def _loadable():
 
 
 MODELS = _loadable()
-
-
-def _relative_error(ours, reference):
-    """max |ours − ref| over the scale of the quantity (its largest entry, at least 1)."""
-    if ours.size == 0:
-        return 0.0
-    scale = max(1.0, float(np.max(np.abs(reference))))
-    return float(np.max(np.abs(ours - reference))) / scale
 
 
 def _deepest(model):
