@@ -438,3 +438,16 @@ def test_nonzero_blocks_cover_the_mass_matrix(model):
     M = lagrangian._mass_matrix_property2(model, q)
     outside = np.abs(M[:, covered == 0]).max(initial=0.0)
     assert outside == 0.0, f"{model.name}: mass matrix entry {outside:.2e} outside the blocks"
+
+
+def test_several_right_hand_sides_at_once(erd_dir):
+    # forward_dynamics_aligned with rhs (N, nq, m) solves each column as a single rhs would,
+    # to the bit (the constrained dynamics solve for [τ − b | Aᵀ] at once).
+    for relative in ("panda_description/urdf/panda.urdf", "talos_data/robots/talos_reduced.urdf"):
+        model = _model(erd_dir, relative)
+        q, _, _ = random_states(model, 37, seed=14)
+        rhs = np.random.default_rng(15).normal(size=(37, model.nq, 3))
+        X = fast_crba.forward_dynamics_aligned(model, q, rhs)
+        for c in range(3):
+            alone = fast_crba.forward_dynamics_aligned(model, q, rhs[:, :, c].copy())
+            np.testing.assert_array_equal(X[:, :, c], alone, f"{model.name}: column {c}")

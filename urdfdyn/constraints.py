@@ -48,8 +48,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .dynamics import GRAVITY, batch_states, cholesky_solve, nonlinear_effects
+from .dynamics import GRAVITY, _singular, batch_states, cholesky_solve, nonlinear_effects
 from .errors import UrdfdynError
+from .fast_crba import forward_dynamics_aligned
 from .fast_kinematics import frame_state_batch
 from .kinematics import forward_pass, frame_poses, jacobians
 from .lagrangian import mass_matrix
@@ -457,6 +458,24 @@ def _factor_checked(G: Array, check: bool, rcond: float) -> Array:
     return LG
 
 
+def _solve_mass(model: Model, q: Array, rhs: Array) -> Array:
+    """M(q)⁻¹ rhs (..., nq, m) for q (..., nq): a batch by the chunked CRBA and its row
+    Cholesky (:func:`urdfdyn.fast_crba.forward_dynamics_aligned`), one state by one LAPACK
+    solve; SingularMassMatrixError when M is not positive definite."""
+    if q.ndim >= 2 and model.nq:
+        N = int(np.prod(q.shape[:-1], dtype=np.int64))
+        X = forward_dynamics_aligned(model, q.reshape(N, model.nq), rhs.reshape(N, *rhs.shape[-2:]))
+        if X is None:
+            raise _singular(model, mass_matrix(model, q))
+        return X.reshape(rhs.shape)
+    M = mass_matrix(model, q)
+    try:
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        raise _singular(model, M) from None
+    return np.linalg.solve(M, rhs)
+
+
 def constrained_forward_dynamics(
     model: Model,
     q: ArrayLike,
@@ -473,8 +492,9 @@ def constrained_forward_dynamics(
 
         λ = (A M⁻¹ Aᵀ)⁻¹ (A M⁻¹ (τ − C q̇ − N) + Ȧ q̇),   q̈ = M⁻¹ (τ − C q̇ − N − Aᵀ λ),
 
-    by one solve with M per sample (LAPACK, for the unconstrained q̈ and M⁻¹ Aᵀ together) and a
-    Cholesky factorization of A M⁻¹ Aᵀ, no inverses, batched. λ lives in the
+    by one factorization of M per sample (a batch: the chunked CRBA's row Cholesky) for the
+    unconstrained q̈ and M⁻¹ Aᵀ together, and a Cholesky factorization of A M⁻¹ Aᵀ, no
+    inverses, batched. λ lives in the
     constraint's rows (see each kind for axes); Pinocchio's multipliers are −λ. Raises
     :class:`SingularConstraintError` if A M⁻¹ Aᵀ is singular (redundant rows) unless
     ``damping=ε`` is given, which solves with (A M⁻¹ Aᵀ + ε I) instead (then A q̈ + Ȧ q̇ =
@@ -484,11 +504,10 @@ def constrained_forward_dynamics(
     A, drift = constraint.A_and_drift(q, qd)
     if drift_offset is not None:
         drift = drift + np.asarray(drift_offset, dtype=float)
-    M = mass_matrix(model, q)
     bias = nonlinear_effects(model, q, qd, gravity)  # C q̇ + N
-    # M⁻¹ [τ − C q̇ − N | Aᵀ] (..., nq, 1 + k): one LAPACK solve per sample gives the
-    # unconstrained q̈ and M⁻¹ Aᵀ
-    X = np.linalg.solve(M, np.concatenate([(tau - bias)[..., None], np.swapaxes(A, -1, -2)], -1))
+    # M⁻¹ [τ − C q̇ − N | Aᵀ] (..., nq, 1 + k): the unconstrained q̈ and M⁻¹ Aᵀ from one
+    # factorization of M per sample
+    X = _solve_mass(model, q, np.concatenate([(tau - bias)[..., None], np.swapaxes(A, -1, -2)], -1))
     a0, W = X[..., 0], X[..., 1:]
     G = A @ W  # A M⁻¹ Aᵀ
     if damping is not None:

@@ -520,20 +520,22 @@ def mass_matrix_aligned(model: Model, q: Array) -> Array:
 
 
 def forward_dynamics_aligned(model: Model, q: Array, rhs: Array) -> Array | None:
-    """qdd (N, nq) solving M(q) qdd = rhs for q, rhs (N, nq), chunk by chunk; None when M is
-    not positive definite at some sample."""
-    qdd = np.empty(q.shape)
+    """X (N, nq) or (N, nq, m) solving M(q) X = rhs for q (N, nq), rhs (N, nq) or
+    (N, nq, m) (m right-hand sides per sample), chunk by chunk; None when M is not positive
+    definite at some sample."""
+    out = np.empty(rhs.shape)
     # The factorization reads the lower triangle and overwrites it (between branches too).
     for rows, M in _mass_matrix_chunks(model, q, for_cholesky=True):
-        # The whole working width (the samples beyond the chunk's solve for 0).
-        b = np.zeros(M.shape[1:])
+        # The whole working width (the samples beyond the chunk's solve for 0), as rows
+        # (nq, [m,] B).
+        b = np.zeros((*rhs.shape[1:], M.shape[-1]))
         B = rows.stop - rows.start
-        b[:, :B] = rhs[rows].T
+        b[..., :B] = np.moveaxis(rhs[rows], 0, -1)
         x, definite = cholesky_solve_rows(M, b)
         if not np.all(definite[:B]):
             return None
-        qdd[rows] = x[:, :B].T
-    return qdd
+        out[rows] = np.moveaxis(x[..., :B], -1, 0)
+    return out
 
 
 def _mass_matrix_chunks(
@@ -864,12 +866,14 @@ def coordinate_mass_matrix(K: CrbaModel, M: Array) -> Array:
 
 
 def cholesky_solve_rows(A: Array, b: Array) -> tuple[Array, NDArray[np.bool_]]:
-    """x (n, B) with A x = b for A (n, n, B) symmetric (lower triangle read and overwritten
-    by L of A = L Lᵀ, but for its diagonal) and b (n, B), and ``definite`` (B,): whether A
-    is positive definite at each sample (x is meaningless where not). Left-looking, column
-    by column, elementwise over B: L_jj = √(A_jj − Σ_k L_jk²) and
-    L_ij = (A_ij − Σ_k L_ik L_jk) / L_jj for i > j (k < j)."""
-    n, B = b.shape
+    """x (n, B) or (n, m, B) with A x = b for A (n, n, B) symmetric (lower triangle read and
+    overwritten by L of A = L Lᵀ, but for its diagonal) and b (n, B), or (n, m, B) for m
+    right-hand sides, and ``definite`` (B,): whether A is positive definite at each sample (x
+    is meaningless where not). Left-looking, column by column, elementwise over B:
+    L_jj = √(A_jj − Σ_k L_jk²) and L_ij = (A_ij − Σ_k L_ik L_jk) / L_jj for i > j (k < j)."""
+    n, B = b.shape[0], b.shape[-1]
+    # a column of L against the rows of x: (rows, B), or (rows, 1, B) for m right-hand sides
+    per_rhs = (slice(None),) + (None,) * (b.ndim - 2)
     inv_diag = np.ones((n, B))
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"), _small_ufunc_buffer():
         for j in range(n):
@@ -886,11 +890,11 @@ def cholesky_solve_rows(A: Array, b: Array) -> tuple[Array, NDArray[np.bool_]]:
         # L y = b, column by column.
         for j in range(n):
             x[j] *= inv_diag[j]
-            x[j + 1 :] -= A[j + 1 :, j] * x[j]
+            x[j + 1 :] -= A[j + 1 :, j][per_rhs] * x[j]
         # Lᵀ x = y, column by column of Lᵀ (row j of L).
         for j in reversed(range(n)):
             x[j] *= inv_diag[j]
-            x[:j] -= A[j, :j] * x[j]
+            x[:j] -= A[j, :j][per_rhs] * x[j]
     return x, definite
 
 
