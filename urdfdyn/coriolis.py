@@ -80,7 +80,7 @@ from numpy.typing import NDArray
 from .fast import rotation_taking_z_to
 from .kinematics import ancestry
 from .model import Model
-from .spatial import adjoint, pose
+from .spatial import adjoint, first_moment, pose
 
 Array = NDArray[np.float64]
 
@@ -188,7 +188,7 @@ def constants(model: Model) -> CoriolisConstants:
         Ad_R = adjoint(pose(R[i], np.zeros(3)))
         M = Ad_R.T @ model.body_inertia[i] @ Ad_R
         mass[i] = M[0, 0]
-        moment[i] = (M[5, 1], M[3, 2], M[4, 0])
+        moment[i] = first_moment(M)
         # Rotational inertia about the centre of mass: J − (|c|² I − c cᵀ)/m.
         inverse_mass[i] = 1.0 / mass[i] if mass[i] > 0 else 0.0
         c = moment[i]

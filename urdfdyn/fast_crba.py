@@ -67,6 +67,7 @@ from numpy.typing import NDArray
 from . import fast
 from .kinematics import ancestry
 from .model import Model
+from .spatial import first_moment
 
 Array = NDArray[np.float64]
 
@@ -249,7 +250,7 @@ def inertia_parameters(M: Array) -> Array:
     """p (10,) of a spatial inertia M (6, 6) = [[m I, −ĥ], [ĥ, I_O]]."""
     p = np.empty(10)
     p[M_] = M[0, 0]
-    p[[HX, HY, HZ]] = M[5, 1], M[3, 2], M[4, 0]
+    p[[HX, HY, HZ]] = first_moment(M)
     p[[IXX, IYY, IZZ, IXY, IXZ, IYZ]] = M[3, 3], M[4, 4], M[5, 5], M[3, 4], M[3, 5], M[4, 5]
     return p
 

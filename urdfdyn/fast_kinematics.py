@@ -38,7 +38,7 @@ from weakref import WeakKeyDictionary
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import fast
+from . import fast, spatial
 from .model import Model
 
 Array = NDArray[np.float64]
@@ -124,7 +124,7 @@ def pose_model(model: Model) -> PoseModel:
     to_joint[:, 3, 3] = 1.0
     # The first moment m c' of each body in C'ᵢ, from the inertia's block m ĉ (Adᵀ form).
     first_moment = np.zeros((n, 4))
-    first_moment[:, 0:3] = np.stack([am.M[:, 5, 1], am.M[:, 3, 2], am.M[:, 4, 0]], axis=-1)
+    first_moment[:, 0:3] = spatial.first_moment(am.M)
     first_moment[:, 3] = am.M[:, 0, 0]
     result = PoseModel(
         home_t=np.swapaxes(am.H, -1, -2).copy(),

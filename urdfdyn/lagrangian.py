@@ -29,7 +29,7 @@ from .fast_kinematics import potential_energy_batch
 from .fast_small import coriolis_matrix_one, mass_matrix_one
 from .kinematics import ancestry, forward_pass, joint_poses, spatial_joint_twists
 from .model import Model
-from .spatial import adjoint, bracket, inverse
+from .spatial import adjoint, bracket, first_moment, inverse
 
 Array = NDArray[np.float64]
 
@@ -174,13 +174,10 @@ def potential_energy(model: Model, q: ArrayLike, gravity: ArrayLike = GRAVITY) -
         V = potential_energy_batch(model, q.reshape(-1, model.nq), g)
         return V.reshape(q.shape[:-1])
     mass = model.body_inertia[:, 0, 0]
-    # The inertia's block m r̂ gives the first moment m r of each body in its joint frame.
-    first_moment = np.stack(
-        [model.body_inertia[:, 5, 1], model.body_inertia[:, 3, 2], model.body_inertia[:, 4, 0]],
-        axis=-1,
-    )
+    # The first moment m r of each body in its joint frame.
+    moment = first_moment(model.body_inertia)
     g0 = joint_poses(model, q)
-    moment_root = (g0[..., :3, :3] @ first_moment[:, :, None])[..., 0] + mass[:, None] * g0[
+    moment_root = (g0[..., :3, :3] @ moment[:, :, None])[..., 0] + mass[:, None] * g0[
         ..., :3, 3
     ]
     return -np.sum(moment_root @ g, axis=-1)

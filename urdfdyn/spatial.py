@@ -185,6 +185,17 @@ def ad_T(V: Array, F: Array) -> Array:
     return np.concatenate([-np.cross(w, f), -np.cross(v, f) - np.cross(w, tau)], axis=-1)
 
 
+def first_moment(M: ArrayLike) -> Array:
+    """h = m r (..., 3), the first moment of a spatial inertia M (..., 6, 6), read off its
+    block m r̂ (r the centre of mass in M's frame).
+
+    >>> first_moment(spatial_inertia(2.0, [0.0, 0.0, 3.0], np.eye(3))).tolist()
+    [0.0, 0.0, 6.0]
+    """
+    M = np.asarray(M, dtype=float)
+    return np.stack([M[..., 5, 1], M[..., 3, 2], M[..., 4, 0]], axis=-1)
+
+
 def spatial_inertia(mass: ArrayLike, com: ArrayLike, inertia: ArrayLike) -> Array:
     """``M = [[m I, -m r^], [m r^, I_c - m r^ r^]]`` in a frame where the centre of mass is at
     ``com`` and ``inertia`` (3, 3) is about the centre of mass, in that frame's axes."""
