@@ -48,9 +48,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .dynamics import GRAVITY, _singular, batch_states, cholesky_solve, nonlinear_effects
+from .dynamics import (
+    GRAVITY,
+    batch_states,
+    cholesky_solve,
+    nonlinear_effects,
+    solve_mass_batch,
+    solve_mass_one,
+)
 from .errors import UrdfdynError
-from .fast_crba import forward_dynamics_aligned
 from .fast_kinematics import frame_state_batch
 from .kinematics import forward_pass, frame_poses, jacobians
 from .lagrangian import mass_matrix
@@ -430,23 +436,23 @@ def _factor_operational(
     L_G[i, i]² ≤ rcond · G[i, i] means row i depends on the rows before it."""
     Y = _triangular_solve(L, np.swapaxes(A, -1, -2))
     G = np.swapaxes(Y, -1, -2) @ Y  # A M⁻¹ Aᵀ = (L⁻¹Aᵀ)ᵀ (L⁻¹Aᵀ)
+    return Y, _factor_checked(G, damping, rcond)
+
+
+def _factor_checked(G: Array, damping: float | None, rcond: float) -> Array:
+    """L_G (..., k, k), the Cholesky factor of G = A M⁻¹ Aᵀ, or of G + ε I with
+    ``damping=ε`` (its lower triangle read). Raises SingularConstraintError when it is
+    singular, or (undamped) when a pivot has L_G[i, i]² ≤ rcond · G[i, i]: row i depends on
+    the rows before it."""
     k = G.shape[-1]
     if damping is not None:
         G = G + float(damping) * np.eye(k)  # (A M⁻¹ Aᵀ + ε I)
-    return Y, _factor_checked(G, damping is None, rcond)
-
-
-def _factor_checked(G: Array, check: bool, rcond: float) -> Array:
-    """L_G (..., k, k), the Cholesky factor of G = A M⁻¹ Aᵀ (+ ε I) (its lower triangle
-    read). Raises SingularConstraintError when G is singular, or (``check``) when a pivot has
-    L_G[i, i]² ≤ rcond · G[i, i]: row i depends on the rows before it."""
-    k = G.shape[-1]
     hint = "redundant constraints? pass damping=eps for a damped solve"
     try:
         LG = np.linalg.cholesky(G)
     except np.linalg.LinAlgError:
         raise SingularConstraintError(f"A M^-1 A^T ({k}x{k}) is singular ({hint})") from None
-    if check:
+    if damping is None:
         ratio = np.diagonal(LG, axis1=-2, axis2=-1) ** 2 / np.diagonal(G, axis1=-2, axis2=-1)
         if not np.all(ratio > rcond):
             bad = np.argwhere(~(ratio > rcond))[0]
@@ -459,21 +465,11 @@ def _factor_checked(G: Array, check: bool, rcond: float) -> Array:
 
 
 def _solve_mass(model: Model, q: Array, rhs: Array) -> Array:
-    """M(q)⁻¹ rhs (..., nq, m) for q (..., nq): a batch by the chunked CRBA and its row
-    Cholesky (:func:`urdfdyn.fast_crba.forward_dynamics_aligned`), one state by one LAPACK
-    solve; SingularMassMatrixError when M is not positive definite."""
+    """M(q)⁻¹ rhs (..., nq, m) for q (..., nq), as forward dynamics solves (a batch by the
+    chunked CRBA's row Cholesky, one state by one LAPACK solve)."""
     if q.ndim >= 2 and model.nq:
-        N = int(np.prod(q.shape[:-1], dtype=np.int64))
-        X = forward_dynamics_aligned(model, q.reshape(N, model.nq), rhs.reshape(N, *rhs.shape[-2:]))
-        if X is None:
-            raise _singular(model, mass_matrix(model, q))
-        return X.reshape(rhs.shape)
-    M = mass_matrix(model, q)
-    try:
-        np.linalg.cholesky(M)
-    except np.linalg.LinAlgError:
-        raise _singular(model, M) from None
-    return np.linalg.solve(M, rhs)
+        return solve_mass_batch(model, q, rhs)
+    return solve_mass_one(model, mass_matrix(model, q), rhs)
 
 
 def constrained_forward_dynamics(
@@ -509,10 +505,7 @@ def constrained_forward_dynamics(
     # factorization of M per sample
     X = _solve_mass(model, q, np.concatenate([(tau - bias)[..., None], np.swapaxes(A, -1, -2)], -1))
     a0, W = X[..., 0], X[..., 1:]
-    G = A @ W  # A M⁻¹ Aᵀ
-    if damping is not None:
-        G = G + float(damping) * np.eye(G.shape[-1])  # (A M⁻¹ Aᵀ + ε I)
-    LG = _factor_checked(G, damping is None, rcond)
+    LG = _factor_checked(A @ W, damping, rcond)  # of A M⁻¹ Aᵀ (+ ε I)
     # λ = (A M⁻¹ Aᵀ)⁻¹ (A M⁻¹ (τ − C q̇ − N) + Ȧ q̇)
     lam = cholesky_solve(LG, (A @ a0[..., None])[..., 0] + drift)
     # q̈ = M⁻¹ (τ − C q̇ − N) − M⁻¹ Aᵀ λ

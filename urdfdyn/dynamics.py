@@ -188,8 +188,6 @@ def forward_dynamics(
     The bias is inverse dynamics at qdd = 0; M and its factorization come from the
     composite-rigid-body algorithm chunk by chunk (:mod:`urdfdyn.fast_crba`). Raises
     :class:`~urdfdyn.errors.SingularMassMatrixError` when M is not positive definite."""
-    from .fast_crba import forward_dynamics_aligned
-
     if tool_wrenches is None:
         # One state, float64 arrays (nq,) (a simulator's stage): the bias and M from the
         # low-latency paths. (None for other inputs or a non-finite entry: batch_states below
@@ -207,16 +205,39 @@ def forward_dynamics(
     bias = inverse_dynamics(
         model, q, qd, np.zeros_like(q), gravity=gravity, tool_wrenches=tool_wrenches
     )
-    shape = q.shape
-    n_samples = int(np.prod(shape[:-1], dtype=np.int64))
-    qdd = forward_dynamics_aligned(
-        model, np.reshape(q, (n_samples, model.nq)), np.reshape(tau - bias, (n_samples, model.nq))
+    return solve_mass_batch(model, q, tau - bias)
+
+
+def solve_mass_batch(model: Model, q: Array, rhs: Array) -> Array:
+    """M(q)⁻¹ rhs for a batch q (..., nq) (more than one axis) and rhs (..., nq) or
+    (..., nq, m): the chunked CRBA and its row Cholesky
+    (:func:`urdfdyn.fast_crba.forward_dynamics_aligned`). Raises
+    :class:`~urdfdyn.errors.SingularMassMatrixError` when M is not positive definite."""
+    from .fast_crba import forward_dynamics_aligned
+
+    n_samples = int(np.prod(q.shape[:-1], dtype=np.int64))
+    X = forward_dynamics_aligned(
+        model,
+        np.reshape(q, (n_samples, model.nq)),
+        np.reshape(rhs, (n_samples, *rhs.shape[q.ndim - 1 :])),
     )
-    if qdd is None:
+    if X is None:
         from .lagrangian import mass_matrix
 
         raise _singular(model, mass_matrix(model, q))
-    return qdd.reshape(shape)
+    return X.reshape(rhs.shape)
+
+
+def solve_mass_one(model: Model, M: Array, rhs: Array) -> Array:
+    """M⁻¹ rhs for one state's M (nq, nq) and rhs (nq,) or (nq, m). Cholesky only tells M
+    positive definite (else :class:`~urdfdyn.errors.SingularMassMatrixError`): numpy has no
+    Cholesky solve (its triangular solves are LU solves), and one LU solve of M costs half of
+    the two."""
+    try:
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        raise _singular(model, M) from None
+    return np.linalg.solve(M, rhs)
 
 
 def _forward_dynamics_one_state(
@@ -238,13 +259,7 @@ def _forward_dynamics_one_state(
     if terms is None:
         return None
     bias, M = terms
-    # Cholesky only tells M positive definite: numpy has no Cholesky solve (its triangular
-    # solves are LU solves), and one LU solve of M costs half of the two.
-    try:
-        np.linalg.cholesky(M)
-    except np.linalg.LinAlgError:
-        raise _singular(model, M) from None
-    return np.linalg.solve(M, tau - bias)  # type: ignore[operator]
+    return solve_mass_one(model, M, tau - bias)  # type: ignore[operator]
 
 
 def _forward_dynamics_reference(
