@@ -119,9 +119,6 @@ def pose_model(model: Model) -> PoseModel:
     am = fast.aligned(model)
     n = model.n_joints
     root_home = am.H[:, :3, :].reshape(n, 12, 1).copy()
-    to_joint = np.zeros((n, 4, 4))
-    to_joint[:, :3, :3] = np.swapaxes(am.R, -1, -2)
-    to_joint[:, 3, 3] = 1.0
     # The first moment m c' of each body in C'ᵢ, from the inertia's block m ĉ (Adᵀ form).
     first_moment = np.zeros((n, 4))
     first_moment[:, 0:3] = spatial.first_moment(am.M)
@@ -129,7 +126,7 @@ def pose_model(model: Model) -> PoseModel:
     result = PoseModel(
         home_t=np.swapaxes(am.H, -1, -2).copy(),
         root_home=root_home,
-        joint_frame_t=np.swapaxes(to_joint, -1, -2).copy(),
+        joint_frame_t=_frame_factors(model, range(n), np.broadcast_to(np.eye(4), (n, 4, 4))),
         revolute=np.asarray(am.revolute, dtype=bool).reshape(n),
         parent=np.asarray(am.parent, dtype=np.int64).reshape(n),
         first_moment=first_moment,
@@ -234,21 +231,13 @@ def frame_poses_batch(model: Model, q: Array, body: Sequence[int], offset: Array
     joint frame of joint ``body`` (F,) (−1: the root link frame)."""
     N, F = q.shape[0], len(body)
     out = np.empty((N, F, 4, 4))
-    flat = out.reshape(N, F, POSE_ROWS)
-    on_base = [f for f in range(F) if body[f] < 0]
-    out[:, on_base] = offset[on_base]
-    moving = [f for f in range(F) if body[f] >= 0]
-    if not moving or N == 0:
+    out[:] = offset  # the frames on the root link (the others are overwritten)
+    fr = _Frames(model, body, offset)
+    if not fr.moving or N == 0:
         return out
-    K_T = _frame_factors(model, [body[f] for f in moving], offset[moving])
-    joints = carrying(model, body)
-    source = np.searchsorted(joints, [body[f] for f in moving])
-    Y = np.zeros((len(moving), POSE_ROWS, fast._padded(min(N, CHUNK))))
-    Y[:, 15] = 1.0
-    for rows, X in _pose_rows_of(model, q, joints):
-        b, B = rows.stop - rows.start, X.shape[-1]
-        times(K_T, X[source], Y[..., :B])
-        flat[rows, moving] = Y[..., :b].transpose(2, 0, 1)
+    flat = out.reshape(N, F, POSE_ROWS)
+    for rows, X in _pose_rows_of(model, q, fr.joints):
+        flat[rows, fr.moving] = fr.poses(X)[..., : rows.stop - rows.start].transpose(2, 0, 1)
     return out
 
 
