@@ -421,6 +421,17 @@ def inverse_dynamics_aligned(
     return tau
 
 
+def covering(mask: NDArray[np.bool_]) -> tuple[int, int]:
+    """(lo, hi): the rows lo..hi−1 from the first true entry of ``mask`` to the last
+    ((0, 0) when none), where the turns' cos θ, sin θ are computed.
+
+    >>> covering(np.array([False, True, False, True, False]))
+    (1, 4)
+    """
+    rows = np.flatnonzero(mask)
+    return (int(rows[0]), int(rows[-1]) + 1) if len(rows) else (0, 0)
+
+
 def cos_sin(theta: Array, c: Array, s: Array) -> None:
     """c, s = cos θ, sin θ (arrays of theta's shape, written in place) from t = tan(θ/2), one
     transcendental instead of two: w = 2 / (1 + t²), sin θ = t w, cos θ = w − 1 (t and w in
@@ -495,8 +506,7 @@ def _chunk_steps(am: AlignedModel, ws: _Rows, B: int) -> list[Callable[[], objec
     theta, rates = ws.theta[:, :B], ws.rates[..., :B]
     # cos θ, sin θ (cos_sin: from tan(θ/2)) on the rows lo..hi−1 from the first revolute
     # joint to the last (only turns read them)
-    turns = np.flatnonzero(am.revolute)
-    lo, hi = (int(turns[0]), int(turns[-1]) + 1) if len(turns) else (0, 0)
+    lo, hi = covering(am.revolute)
     s_j, c = ws.s_j[..., :B], ws.c[:, :B]
     s, c_turns = s_j[lo:hi, 0, 0], c[lo:hi]
     steps.append(partial(cos_sin, theta[lo:hi], c_turns, s))

@@ -409,7 +409,7 @@ def crba_model(model: Model) -> CrbaModel:
             folded[j], first[a] = True, first[a] or first[j]
     # The joints whose cos θ, sin θ rows are needed: turns below another joint (a root's own
     # turn does not change M), but for the folded leaves.
-    turned = np.flatnonzero(revolute & (parent >= 0) & ~folded)
+    turned = revolute & (parent >= 0) & ~folded
     # Ic_λ is live from its first child's write to λ's own step: the composite inertias share
     # ``slot``s (a chain: two), so that few working rows are touched per chunk.
     slot = np.full(n, -1, dtype=np.int64)
@@ -471,7 +471,7 @@ def crba_model(model: Model) -> CrbaModel:
         inertia_rows=tuple(inertia_rows),
         root_carry=below_root & revolute,
         W_root=W_root,
-        turned=(int(turned.min()), int(turned.max()) + 1) if len(turned) else (0, 0),
+        turned=fast.covering(turned),
         theta_is_q=bool(
             np.array_equal(model.joint_coordinate, np.arange(n))
             and np.all(model.joint_multiplier == 1.0)

@@ -142,10 +142,9 @@ def pose_rows(pm: PoseModel, joints: NDArray[np.int64], theta: Array, X: Array) 
     rows 12..15 must hold 0, 0, 0, 1. Returns X."""
     k, B = theta.shape
     local = {int(i): r for r, i in enumerate(joints)}
-    turns = np.flatnonzero(pm.revolute[joints])
     # cos θ and (sin θ, −sin θ) of the turns, on the rows lo..hi−1 that cover them
     c, s_j = np.empty((k, B)), np.empty((k, 2, B))
-    lo, hi = (int(turns[0]), int(turns[-1]) + 1) if len(turns) else (0, 0)
+    lo, hi = fast.covering(pm.revolute[joints])
     fast.cos_sin(theta[lo:hi], c[lo:hi], s_j[lo:hi, 0])
     np.negative(s_j[lo:hi, 0], s_j[lo:hi, 1])
     turned = np.empty((3, 2, B))
