@@ -62,16 +62,16 @@ class SmallModel:
     ``state_map`` (3 nq + 7, 20 m): x = (q, q̇, q̈, V̇₀, 1) -> y, whose floats read as complex
     numbers are per joint (iθ_λ, 1 + iθ_λ, iθ, 1 + iθ) (θ_λ(i) the parent's angle, 0 for the
     root); after e^{iθ} = cos θ + i sin θ, y's floats are the bases b = (cos θ, sin θ, 1, θ)
-    of the parent and of the joint (m, 2, 4). Then the rates R (m, 12): θ̇ᵢ and θ̈ᵢ six times
-    each, and (0, Ṽ̇₀ = Π V̇₀) for the root. ``pair_entries`` (2, 16 m): the floats of y that are
-    b_k(θ_λ(i)) and b_l(θᵢ), (i, k, l) in order. ``pair`` (m, 16, 36):
+    of the parent and of the joint (m, 2, 4). Then the rates R (2, m, 6): θ̇ᵢ six times, then
+    θ̈ᵢ six times, with 0 and Ṽ̇₀ = Π V̇₀ for the root. ``pair_entries`` (2, 16 m): the floats
+    of y that are b_k(θ_λ(i)) and b_l(θᵢ), (i, k, l) in order. ``pair`` (m, 16, 36):
     P¹ᵢ = Ad_{g_{λ(λ(i)),i}} = Σ_kl b_k(θ_λ(i)) b_l(θᵢ) pair[i, 4k + l] where
     Ad_{g_{λ(i),i}(θ)} = Σ_k b_k E_k (the root's E = (0, 0, 1, 0), and its P¹ = 1).
     ``jumps`` (m,) the ancestor index arrays of the rest of the doubling scan;
-    ``twist_entries`` (m, 12) the entries of the flattened P that are S̃ᵢ = Π Pᵢ ξᵢ, twice
+    ``twist_entries`` (2, m, 6) the entries of the flattened P that are S̃ᵢ = Π Pᵢ ξᵢ, twice
     (for the root the diagonal of 1: S̃ = 1, so that S̃ ∘ R is (0, Ṽ̇₀) there); ``descent``
-    [Aᵀ | 1] (n, m) and ``descent_joints`` Aᵀ (n, n) (A the ancestry as floats); ``ad_table``
-    (36, 6) with Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table; ``force`` (n, 6, 48) with
+    [Aᵀ | Aᵀ | 1] (n, n + m) and ``descent_joints`` Aᵀ (n, n) (A the ancestry as floats);
+    ``ad_table`` (36, 6) with Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table; ``force`` (n, 6, 48) with
     F̃ = Π (M V̇ − adᵀ_V M V) = force [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)]; ``coordinate_ancestry`` K (n², nq)
     with K[(i, j), k] = A_ij S_ik: τ_q = vec(Y) K for Y_ij = S̃ᵢᵀ F̃^s_j.
 
@@ -166,10 +166,10 @@ def small_model(model: Model) -> SmallModel:
         blocks[q_rows, :, column] = theta_parent
         blocks[q_rows, :, column + 4] = theta
     blocks[-1, :, 2] = blocks[-1, :, 6] = 1.0
-    rates = np.zeros((rows, m, 2, 6))
-    rates[nq : 2 * nq, :n, 0] = model.coordinate_matrix.T[:, :, None]
-    rates[2 * nq : 3 * nq, :n, 1] = model.coordinate_matrix.T[:, :, None]
-    rates[3 * nq + SWAP, n, 1, np.arange(6)] = 1.0
+    rates = np.zeros((rows, 2, m, 6))
+    rates[nq : 2 * nq, 0, :n] = model.coordinate_matrix.T[:, :, None]
+    rates[2 * nq : 3 * nq, 1, :n] = model.coordinate_matrix.T[:, :, None]
+    rates[3 * nq + SWAP, 1, n, np.arange(6)] = 1.0
     state_map = np.hstack([blocks.reshape(rows, 8 * m), rates.reshape(rows, 12 * m)])
     A = ancestry(model).astype(float)
     # S̃ᵢ = Π Pᵢ ξᵢ: entries (SWAP[r], 5) (ξ = (0, e_z)) or (SWAP[r], 2) (ξ = (e_z, 0)) of Pᵢ
@@ -189,7 +189,7 @@ def small_model(model: Model) -> SmallModel:
         state_map=state_map,
         pair=pair,
         jumps=tuple(jumps),
-        twist_entries=np.hstack([twist_entries, twist_entries]),
+        twist_entries=np.stack([twist_entries, twist_entries]),
         pair_entries=np.stack(
             [
                 (8 * np.arange(m)[:, None, None] + np.arange(4)[:, None] + 0 * np.arange(4)),
@@ -197,7 +197,7 @@ def small_model(model: Model) -> SmallModel:
             ]
         ).reshape(2, 16 * m),
         ancestry=A,
-        descent=np.hstack([A.T, np.ones((n, 1))]),
+        descent=np.hstack([A.T, A.T, np.ones((n, 1))]),
         descent_joints=A.T.copy(),
         ad_table=ad_table,
         force=force,
@@ -242,10 +242,11 @@ class _Work:
         self.y = np.empty(20 * m)
         self.y_bases = self.y[: 8 * m]
         self.turns = self.y.view(np.complex128)[0 : 4 * m : 2]
-        self.rates = self.y[8 * m :].reshape(m, 12)
+        self.rates = self.y[8 * m :].reshape(2, m, 6)
         # _poses: the gathered bases (2, 16 m), their products (m, 1, 16), P¹ (m, 6, 6) and
         # per jump the ancestors' poses and the product
         self.bases = np.empty((2, 16 * m))
+        self.parent_bases, self.joint_bases = self.bases
         self.products = np.empty((m, 1, 16))
         self.products_flat = self.products.reshape(16 * m)
         self.poses = [np.empty((m, 6, 6)) for _ in range(len(sm.jumps) + 1)]
@@ -254,20 +255,26 @@ class _Work:
         P = self.poses[-1]
         self.P_flat = P.reshape(36 * m)
         self.P_joints = P[:n]
-        # _forces: S̃ and the rates (m, 12); X = [Ṽ^s; Ṽ̇^s] (n, 2, 6); the outer products
-        # Ṽ^s (S̃ θ̇)ᵀ and their ad terms; z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)] (n, 48, 1); F̃, F̃^s; Y
-        self.S = np.empty((m, 12))
-        self.S_joints = self.S[:n, :6]
-        self.S_rates = np.empty((m, 12))
-        self.S_rates_rows = self.S_rates[:n, None, :6]
-        self.X = np.empty((n, 2, 6))
-        self.X_flat = self.X.reshape(n, 12)
-        self.V_columns = self.X[:, 0, :, None]
-        self.Vd = self.X[:, 1]
+        # _forces: S̃ twice (2, m, 6); the rows summed over the ancestry (2 m + n, 6): S̃ θ̇,
+        # the ad terms, S̃ θ̈ (the root's: Ṽ̇₀), so that S̃ ∘ R writes the first and the last m
+        # and [ad terms; S̃ θ̈] is one block; [Ṽ^s; Ṽ̇^s] (2, n, 6); the outer products
+        # Ṽ^s (S̃ θ̇)ᵀ; z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)] (n, 48, 1); F̃, F̃^s; Y
+        self.S = np.empty((2, m, 6))
+        self.S_joints = self.S[0, :n]
+        self.sums = np.empty((2 * m + n, 6))
+        self.S_rates = np.lib.stride_tricks.as_strided(
+            self.sums, (2, m, 6), ((m + n) * 48, 48, 8), writeable=True
+        )
+        self.S_rate_joints = self.sums[:n]
+        self.S_rate_rows = self.sums[:n, None, :]
+        self.ad_terms = self.sums[m : m + n]
+        self.accelerations = self.sums[m:]
+        self.X = np.empty((2, n, 6))
+        self.V, self.Vd = self.X
+        self.V_columns = self.V[:, :, None]
+        self.X_joints = self.X.transpose(1, 0, 2)
         self.outer = np.empty((n, 6, 6))
         self.outer_flat = self.outer.reshape(n, 36)
-        self.ad_terms = np.empty((n, 6))
-        self.ad_sums = np.empty((n, 6))
         self.z = np.empty((n, 48, 1))
         self.body = self.z[:, :12, 0].reshape(n, 2, 6)
         self.body_columns = self.body[:, 0, :, None]
@@ -417,9 +424,9 @@ def joint_forces_small(
     bases[:, :, 0], bases[:, :, 2] = 1.0, 1.0
     for who, angle in enumerate((theta_parent, theta)):
         bases[:n, who] = np.stack([np.cos(angle), np.sin(angle), np.ones(n), angle], axis=-1)
-    rates = np.zeros((n + 1, 2, 6))
-    rates[:n, 0], rates[:n, 1] = theta_d[:, None], theta_dd[:, None]
-    rates[n, 1] = np.asarray(base_acceleration, float)[SWAP]
+    rates = np.zeros((2, n + 1, 6))
+    rates[0, :n], rates[1, :n] = theta_d[:, None], theta_dd[:, None]
+    rates[1, n] = np.asarray(base_acceleration, float)[SWAP]
     w = _work(sm)
     np.concatenate([bases.ravel(), rates.ravel()], out=w.y)
     return (sm.ancestry * _forces(sm, w)).sum(axis=1)
@@ -558,7 +565,7 @@ def _poses(sm: SmallModel, w: _Work) -> Array:
     the indices are in range.)"""
     # b_k(θ_λ(i)) b_l(θᵢ) (m, 1, 16) and P¹ᵢ = Ad_{g_{λ(λ(i)),i}} from them
     w.y.take(sm.pair_entries, out=w.bases, mode="wrap")
-    np.multiply(w.bases[0], w.bases[1], w.products_flat)
+    np.multiply(w.parent_bases, w.joint_bases, w.products_flat)
     np.matmul(w.products, sm.pair, w.first_poses)
     # Pᵢ = Ad_{g_{0i}} = P_λ(i) Ad_{g_{λ(i),i}}, by doubling over the ancestry
     P = w.poses[0]
@@ -573,17 +580,16 @@ def _forces(sm: SmallModel, w: _Work) -> Array:
     b = (cos θ, sin θ, 1, θ) of the parent and of the joint (m, 2, 4) and the rates R
     (m, 12) of :class:`SmallModel`, flattened and joined (20 m,); the array is ``w``'s."""
     _poses(sm, w)
-    # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ (1 for the root); (S̃ θ̇, S̃ θ̈) (m, 12), (0, Ṽ̇₀) for the root
+    # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ (1 for the root); S̃ θ̇ and S̃ θ̈ ((0, Ṽ̇₀) for the root)
     w.P_flat.take(sm.twist_entries, out=w.S, mode="wrap")
     np.multiply(w.S, w.rates, w.S_rates)
-    # Ṽ^s = Aᵀ (S̃ θ̇) and Aᵀ S̃ θ̈ + Ṽ̇₀ (rows 0 and 1 of X); Ṽ̇^s = that + Aᵀ ad_{V^s} S̃ θ̇
-    sm.descent.dot(w.S_rates, w.X_flat)
-    np.matmul(w.V_columns, w.S_rates_rows, w.outer)
+    # Ṽ^s = Aᵀ (S̃ θ̇); Ṽ̇^s = Aᵀ (ad_{V^s} S̃ θ̇ + S̃ θ̈) + Ṽ̇₀
+    sm.descent_joints.dot(w.S_rate_joints, w.V)
+    np.matmul(w.V_columns, w.S_rate_rows, w.outer)
     w.outer_flat.dot(sm.ad_table, w.ad_terms)
-    sm.descent_joints.dot(w.ad_terms, w.ad_sums)
-    np.add(w.Vd, w.ad_sums, w.Vd)
+    sm.descent.dot(w.accelerations, w.Vd)
     # z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)] with the body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇)
-    np.matmul(w.X, w.P_joints, w.body)
+    np.matmul(w.X_joints, w.P_joints, w.body)
     np.matmul(w.body_columns, w.body_rows, w.body_outer)
     # F̃ = force z; F̃^s = P F̃; Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij: F̃^s carried to every
     # ancestor)
