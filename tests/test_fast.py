@@ -150,7 +150,7 @@ def _dispatch_models(erd_dir):
 
 def test_dispatch_sizes_equal_plain(erd_dir):
     # Batches on both sides of the chunk size and of the padding to LANES, N = 0 included.
-    chunk = fast._chunk_size(10**9)
+    chunk = fast.CHUNK
     sizes = [0, 1, 2, fast.LANES - 1, fast.LANES + 1, 24, chunk - 1, chunk, chunk + 1]
     sizes += [2 * chunk + 3]
     for model in _dispatch_models(erd_dir):
@@ -257,16 +257,26 @@ def test_one_state_constants_are_cached_per_model_and_dropped_with_it(erd_dir):
     assert key not in fast_small._SMALL, "constants of a dead model are dropped"
 
 
-def test_chunks_are_equal_and_none_is_small():
-    # N is split into round(N / CHUNK) chunks of one width (a multiple of LANES), so that a
-    # call never ends on a small chunk whose fixed cost is that of a full one.
-    C = fast.CHUNK
-    for N in (1, 5, fast.LANES + 1, C - 1, C + 1, 2 * C + 3, 10**4, 10**5, 10**6 + 7):
-        size = fast._chunk_size(N)
-        widths = [min(size, N - start) for start in range(0, N, size)]
-        assert size % fast.LANES == 0, f"chunk width {size} at N = {N}"
-        assert len(widths) == max(1, round(N / fast.CHUNK)), f"chunk count at N = {N}"
-        assert min(widths) >= min(N, size // 2), f"last chunk {widths[-1]} of {size} at N = {N}"
+def test_chunks_are_equal_at_one_width():
+    # fast.chunk_bounds, which every chunked path uses: N is split into ceil(N / most) chunks
+    # whose sizes differ by at most one, covering the samples in order, all at one working
+    # width (a multiple of the given one, at most `most` when `most` is a multiple of it): no
+    # narrow last chunk paying a full chunk's fixed cost, one set of working arrays.
+    for most in (7, 128, 768, 1024, fast.CHUNK):
+        sizes_N = (0, 1, 7, 8, 9, most - 1, most, most + 1, 2 * most + 3, 128 * most + 1)
+        for N in (*sizes_N, 10**4, 10**5):
+            for multiple in (fast.LANES, 16):
+                bounds, B = fast.chunk_bounds(N, most, multiple)
+                sizes = np.diff(bounds)
+                where = f"N = {N}, most {most}, multiple {multiple}"
+                assert bounds[0] == 0 and bounds[-1] == N, f"chunks miss samples: {where}"
+                assert len(sizes) == -(-N // most), f"chunk count at {where}"
+                if N:
+                    assert sizes.max() - sizes.min() <= 1, f"unequal chunks at {where}"
+                    assert sizes.max() <= B, f"width {B} below a chunk at {where}"
+                assert B % multiple == 0 and B > 0, f"width {B} at {where}"
+                if most % multiple == 0:
+                    assert B <= most, f"width {B} above the chunk at {where}"
 
 
 def test_working_arrays_and_bound_steps_kept_between_calls(erd_dir):

@@ -212,26 +212,6 @@ def test_chunk_boundaries_at_default_chunk(erd_dir, n_states):
     assert err <= 1e-10, f"forward dynamics at N = {n_states} differs by {err:.2e}"
 
 
-def test_chunks_are_equal_at_one_width():
-    # N is split into ceil(N / chunk) chunks whose sizes differ by at most one, covering the
-    # samples in order, all at one working width (a multiple of _WIDTH, at most the chunk
-    # when the chunk is a multiple of it): no narrow last chunk, one set of working arrays.
-    for chunk in (7, 128, 768, 1024):
-        sizes_N = (0, 1, 7, 8, 9, chunk - 1, chunk, chunk + 1, 2 * chunk + 3, 128 * chunk + 1)
-        for N in (*sizes_N, 10**4):
-            bounds, B = fast_crba._chunk_bounds(N, chunk)
-            sizes = np.diff(bounds)
-            where = f"N = {N}, chunk {chunk}"
-            assert bounds[0] == 0 and bounds[-1] == N, f"chunks do not cover the samples: {where}"
-            assert len(sizes) == -(-N // chunk), f"chunk count at {where}"
-            if N:
-                assert sizes.max() - sizes.min() <= 1, f"unequal chunks {set(sizes)} at {where}"
-                assert sizes.max() <= B, f"width {B} below a chunk at {where}"
-            assert B % fast_crba._WIDTH == 0, f"width {B} at {where}"
-            if chunk % fast_crba._WIDTH == 0:
-                assert B <= chunk, f"width {B} above the chunk at {where}"
-
-
 def test_batch_shapes(erd_dir):
     model = _model(erd_dir, "talos_data/robots/talos_reduced.urdf")
     q, qd, tau = random_states(model, 24, seed=3)

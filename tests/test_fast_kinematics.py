@@ -81,8 +81,8 @@ def _batched(model, q, qd, qdd, frames):
 
 @pytest.mark.parametrize("model", MODELS)
 def test_batches_equal_the_plain_products(model):
-    # Every link frame (on the base, on fixed joints, on mimic joints), 11 samples: more
-    # than one chunk when CHUNK is small (below), a last chunk narrower than the others.
+    # Every link frame (on the base, on fixed joints, on mimic joints), 11 samples: two
+    # chunks (5 and 6 samples at width 8) when CHUNK is small (below).
     frames = [link.name for link in model.links]
     q, qd, qdd = random_states(model, 11, seed=5)
     plain = _plain(model, q, qd, qdd, frames)

@@ -72,12 +72,13 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
+from itertools import pairwise
 from weakref import WeakKeyDictionary
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .fast import rotation_taking_z_to
+from .fast import chunk_bounds, rotation_taking_z_to
 from .kinematics import ancestry
 from .model import Model
 from .spatial import adjoint, first_moment, pose
@@ -250,18 +251,16 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
     N, n, nq = q.shape[0], model.n_joints, model.nq
     cc = constants(model)
     C = np.empty((N, nq, nq))
-    # Chunks of equal working width W, a multiple of WIDTH (θ = θ̇ = 0 beyond the samples):
-    # a sample's products then do not depend on where it sits in the batch.
+    # Equal chunks at one working width W, a multiple of WIDTH (θ = θ̇ = 0 beyond the
+    # samples): a sample's products then do not depend on where it sits in the batch.
     per_chunk = min(CHUNK_ROWS // max(n, 1), CHUNK_BYTES // (8 * _doubles_per_sample(n)))
-    n_chunks = -(-N // max(1, per_chunk))
-    chunk = max(1, -(-N // max(n_chunks, 1)))
-    W = -(-chunk // WIDTH) * WIDTH
+    bounds, W = chunk_bounds(N, max(1, per_chunk), WIDTH)
     work = _take_working_arrays(cc, W)
     try:
         theta, theta_d = work["theta"], work["theta_d"]
-        for start in range(0, N, chunk):
-            rows = slice(start, min(start + chunk, N))
-            b = rows.stop - rows.start
+        for start, stop in pairwise(bounds):
+            rows = slice(start, stop)
+            b = stop - start
             # θ = K q + offset and θ̇ = K q̇ (:meth:`~urdfdyn.model.Model.joint_positions`) as
             # one product each, joints first (K's entries multiply exactly: 0, 1, multipliers).
             np.matmul(cc.coordinate_matrix, q[rows].T, out=theta[:, :b])

@@ -15,9 +15,9 @@ Same equations as :func:`urdfdyn.dynamics.joint_forces`, four changes of arrange
    V̇ so that Fᵢ = [Cᵢ | Mᵢ] [ωV; V̇ᵢ] is one product; the backward step Adᵀ of every child
    is one product per joint. cos θ and sin θ come from tan(θ/2) (numpy vectorizes tan, not
    cos and sin).
-4. **Chunks.** Samples are processed in chunks of about ``CHUNK`` (N split into equal
-   widths, :func:`_chunk_size`) so that the working set stays in cache and memory stays flat
-   whatever N is.
+4. **Chunks.** Samples are processed in chunks of at most ``CHUNK`` (N split into equal
+   chunks at one width, :func:`chunk_bounds`, which the other chunked paths use too) so that
+   the working set stays in cache and memory stays flat whatever N is.
 
 Joint forces are invariant under the change of frame (τᵢ = ξᵢᵀ Fᵢ in any frame), so the
 result equals the plain recursion to rounding; tests check that on every robot.
@@ -37,6 +37,7 @@ import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
+from itertools import pairwise
 from weakref import WeakKeyDictionary
 
 import numpy as np
@@ -47,11 +48,13 @@ from .spatial import ad, adjoint, inverse, pose
 
 Array = NDArray[np.float64]
 
-CHUNK = 4096
-"""Samples per chunk (about): a chunk costs a fixed ~130 µs of numpy calls (about 17 per
-joint) plus its samples, so wider chunks amortize that, while the working set leaves L2 for
-L3 without a measurable loss (Panda, N = 1e4 and 1e5: 4096 to 5000 samples 10 to 15 % faster
-per sample than 1400; Talos reduced, 32 joints: 4096 about 8 % faster than 1400)."""
+CHUNK = 6144
+"""Most samples per chunk: a chunk costs a fixed ~130 µs of numpy calls (about 17 per joint)
+plus its samples, so wider chunks amortize that, while the working set leaves L2 for L3
+without a measurable loss (Panda, N = 1e4 and 1e5: 4096 to 5000 samples 10 to 15 % faster
+per sample than 1400; Talos reduced, 32 joints: 4096 about 8 % faster than 1400; N = 1e5 in
+chunks of 5883 as fast as in chunks of 4167, and N = 1e4 in two chunks of 5000 5 to 10 %
+faster than in three of 3334)."""
 
 SINGLE_THREAD_PRODUCT = 65536 * 4
 """OpenBLAS computes a matrix product m×k by k×n on one thread while m·n·k is at most this
@@ -324,13 +327,26 @@ def _rows(am: AlignedModel, size: int) -> _Rows:
     return rows
 
 
-def _chunk_size(N: int) -> int:
-    """Samples per chunk for N samples: N split into round(N / ``CHUNK``) chunks of equal
-    width (a multiple of ``LANES``, the last one shorter), so that no call ends on a small
-    chunk, whose fixed cost (a few hundred numpy calls) is that of a full one; at most N
-    (rounded up to ``LANES``), at least 1."""
-    chunks = max(1, round(N / CHUNK))
-    return max(1, _padded(-(-N // chunks)))
+def chunk_bounds(N: int, most: int, multiple: int = LANES) -> tuple[list[int], int]:
+    """The chunks of N samples, at most ``most`` each (about): (bounds, B), chunk k being
+    samples bounds[k]..bounds[k+1]−1. N is split into ceil(N / most) chunks of equal size
+    (they differ by at most one), all computed at one working width B, the largest rounded up
+    to ``multiple`` (θ = 0 past a chunk's samples): one set of working arrays and bound steps
+    per call, and no narrow last chunk paying the fixed cost of a full one (a few hundred
+    numpy calls). With B a multiple of the width of OpenBLAS's kernels (``LANES``), a sample's
+    products do not depend on where it sits in its chunk, so results do not depend on the
+    chunks, to the bit.
+
+    >>> chunk_bounds(10, 4)
+    ([0, 3, 6, 10], 8)
+    >>> chunk_bounds(0, 4)
+    ([0], 8)
+    """
+    chunks = -(-N // most)
+    largest = -(-N // chunks) if chunks else 0
+    B = max(multiple, -(-largest // multiple) * multiple)
+    bounds = [N * k // chunks for k in range(chunks + 1)] if chunks else [0]
+    return bounds, B
 
 
 def _padded(b: int) -> int:
@@ -349,17 +365,17 @@ def joint_forces_aligned(
     (V₀ = 0), chunk by chunk."""
     N, n = theta.shape
     am = aligned(model)
-    size = _chunk_size(N)
-    ws = _rows(am, _padded(size))
+    bounds, B = chunk_bounds(N, CHUNK)
+    ws = _rows(am, B)
     _set_base(am, ws, base_acceleration)
     tau = np.empty((N, n))
-    for start in range(0, N, size):
-        rows = slice(start, min(start + size, N))
-        b = rows.stop - start
+    for start, stop in pairwise(bounds):
+        rows = slice(start, stop)
+        b = stop - start
         ws.theta[:, :b] = theta[rows].T
         ws.rates[:, 0, :b] = theta_dd[rows].T
         ws.rates[:, 1, :b] = theta_d[rows].T
-        F = _chunk(am, ws, b, size)
+        F = _chunk(am, ws, b, B)
         tau[rows] = F[am.tau_row, :b].T
     return tau
 
@@ -380,13 +396,13 @@ def inverse_dynamics_aligned(
     N = q.shape[0]
     am, cr = aligned(model), coordinate_rows(model)
     nq = model.nq
-    size = _chunk_size(N)
-    ws = _rows(am, _padded(size))
+    bounds, B = chunk_bounds(N, CHUNK)
+    ws = _rows(am, B)
     _set_base(am, ws, base_acceleration)
     tau = np.empty((N, nq))
-    for start in range(0, N, size):
-        rows = slice(start, min(start + size, N))
-        b = rows.stop - start
+    for start, stop in pairwise(bounds):
+        rows = slice(start, stop)
+        b = stop - start
         # θ = m q + offset, θ̇ = m q̇, θ̈ = m q̈, as (n, b) rows.
         theta, theta_dd, theta_d = ws.theta[:, :b], ws.rates[:, 0, :b], ws.rates[:, 1, :b]
         for x, x_q in ((theta, q), (theta_d, qd), (theta_dd, qdd)):
@@ -411,7 +427,7 @@ def inverse_dynamics_aligned(
                 np.multiply(x, cr.multiplier, out=x)
         if cr.offset is not None:
             np.add(theta, cr.offset, out=theta)
-        F = _chunk(am, ws, b, size)
+        F = _chunk(am, ws, b, B)
         # τ_q = Sᵀ τ: each coordinate's own joint force (rows), plus multiplier × the force of
         # every joint that mimics it.
         tau_q = F[cr.own_rows, :b]

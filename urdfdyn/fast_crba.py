@@ -80,9 +80,6 @@ CHUNK_ENTRIES = 24576
 (14, n, B) column buffers and the (n, n, B) block stay near the cache (Talos: 768, measured
 5 % faster than 512 and 1024)."""
 
-_WIDTH = 8
-"""The working width of a chunk is a multiple of this many samples."""
-
 _PAD = 8
 """Extra samples per row of the chunk buffers: a row length that is not a power of two keeps
 the transposed copy to (B, nq, nq) from hitting one cache set."""
@@ -543,7 +540,7 @@ def _mass_matrix_chunks(
     model: Model, q: Array, for_cholesky: bool = False
 ) -> Iterator[tuple[slice, Array]]:
     """(rows, M_q (nq, nq, B)) for the chunks of q (N, nq), in one reused block (valid until
-    the next chunk); B ≥ the chunk's samples is the working width, a multiple of _WIDTH.
+    the next chunk); B ≥ the chunk's samples is the working width, a multiple of fast.LANES.
     ``for_cholesky``: only the lower triangle (without coupled mimic joints), and the block
     may be overwritten."""
     K = crba_model(model)
@@ -565,7 +562,8 @@ def _chunks(
     """The body of :func:`_mass_matrix_chunks`, with its working arrays."""
     n, N = model.n_joints, q.shape[0]
     lower_only = for_cholesky and not K.mimic
-    bounds, B = _chunk_bounds(N, _chunk_size(n))
+    # equal chunks at one width (Talos, N = 1e4: 14 chunks of 714 or 715 at width 720)
+    bounds, B = fast.chunk_bounds(N, _chunk_size(n))
     for start, stop in pairwise(bounds):
         # joint_mass_matrix writes the tree's entries, the same ones every time, so a zeroed
         # block is reused (cheaper than fresh pages); what else was written is zeroed again:
@@ -912,22 +910,6 @@ def _small_ufunc_buffer() -> Iterator[None]:
 def _chunk_size(n: int) -> int:
     """Samples per chunk for a tree of n joints."""
     return min(CHUNK, max(128, CHUNK_ENTRIES // max(n, 1)))
-
-
-def _chunk_bounds(N: int, chunk: int) -> tuple[list[int], int]:
-    """The chunks of N samples, at most ``chunk`` each (about): (bounds, B), chunk k being
-    samples bounds[k]..bounds[k+1]−1, N split into equal chunks (sizes differ by at most one),
-    all computed at one working width B, their largest rounded up to a multiple of _WIDTH
-    (θ = 0 past a chunk's samples). One width per call: one set of working arrays and bound
-    steps, and no narrow last chunk paying the fixed cost of a full one (Talos, N = 1e4: 14
-    chunks of 714 or 715 at width 720 instead of 13 of 768 and one of 16). A sample's products
-    do not depend on where it sits in a chunk whose width is a multiple of _WIDTH (OpenBLAS's
-    kernels round differently in their tails), so the result does not depend on the chunks."""
-    chunks = -(-N // chunk)
-    largest = -(-N // chunks) if chunks else 0
-    B = max(_WIDTH, -(-largest // _WIDTH) * _WIDTH)
-    bounds = [N * k // chunks for k in range(chunks + 1)] if chunks else [0]
-    return bounds, B
 
 
 def _rows(shape: tuple[int, ...], B: int) -> Array:

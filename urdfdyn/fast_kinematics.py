@@ -23,16 +23,18 @@ with the samples as columns:
   frame's own axes at the end (Ad_{g⁻¹}); only the joints carrying a requested frame are
   computed.
 
-Samples go in chunks of ``CHUNK`` (the rows of a chunk stay near the cache), each computed at
-a width that is a multiple of ``fast.LANES``, so that a sample's result does not depend on
-the batch it is in, to the bit. The results equal :mod:`urdfdyn.kinematics`' plain products
-of 4 × 4 matrices to rounding; tests check that on every robot.
+Samples go in equal chunks of at most ``CHUNK`` (the rows of a chunk stay near the cache),
+computed at one width that is a multiple of ``fast.LANES`` (:func:`fast.chunk_bounds`), so
+that a sample's result does not depend on the batch it is in, to the bit. The results equal
+:mod:`urdfdyn.kinematics`' plain products of 4 × 4 matrices to rounding; tests check that on
+every robot.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from itertools import pairwise
 from weakref import WeakKeyDictionary
 
 import numpy as np
@@ -44,7 +46,7 @@ from .model import Model
 Array = NDArray[np.float64]
 
 CHUNK = 1024
-"""Samples per chunk: a joint's step reads and writes 2 × 16 rows of this many floats (256
+"""Most samples per chunk: a joint's step reads and writes 2 × 16 rows of this many floats (256
 KiB), about the size of the L2 cache."""
 
 POSE_ROWS = 16
@@ -177,13 +179,6 @@ def carrying(model: Model, bodies: Sequence[int]) -> NDArray[np.int64]:
     return np.flatnonzero(pm.ancestry[:, wanted].any(axis=1))
 
 
-def _chunks(N: int) -> Iterator[tuple[int, int, int]]:
-    """(start, stop, B) of the chunks of N samples, B ≥ stop − start a multiple of LANES."""
-    for start in range(0, N, CHUNK):
-        stop = min(start + CHUNK, N)
-        yield start, stop, fast._padded(stop - start)
-
-
 def _pose_rows_of(
     model: Model, q: Array, joints: NDArray[np.int64]
 ) -> Iterator[tuple[slice, Array]]:
@@ -193,12 +188,14 @@ def _pose_rows_of(
     pm = pose_model(model)
     N = q.shape[0]
     S, offset = model.coordinate_matrix[joints], model.joint_offset[joints, None]
-    X = np.zeros((len(joints), POSE_ROWS, fast._padded(min(N, CHUNK))))
+    bounds, B = fast.chunk_bounds(N, CHUNK)
+    X = np.zeros((len(joints), POSE_ROWS, B))
     X[:, 15] = 1.0
-    for start, stop, B in _chunks(N):
-        theta = np.zeros((len(joints), B))
+    theta = np.zeros((len(joints), B))
+    for start, stop in pairwise(bounds):
         theta[:, : stop - start] = S @ q[start:stop].T + offset
-        yield slice(start, stop), pose_rows(pm, joints, theta, X[..., :B])
+        theta[:, stop - start :] = 0.0
+        yield slice(start, stop), pose_rows(pm, joints, theta, X)
 
 
 def joint_poses_batch(model: Model, q: Array) -> Array:
@@ -206,12 +203,11 @@ def joint_poses_batch(model: Model, q: Array) -> Array:
     pm, N, n = pose_model(model), q.shape[0], model.n_joints
     out = np.empty((N, n, 4, 4))
     flat = out.reshape(N, n, POSE_ROWS)
-    Y = np.zeros((n, POSE_ROWS, fast._padded(min(N, CHUNK))))
+    Y = np.zeros((n, POSE_ROWS, fast.chunk_bounds(N, CHUNK)[1]))
     Y[:, 15] = 1.0
     for rows, X in _pose_rows_of(model, q, np.arange(n)):
-        b, B = rows.stop - rows.start, X.shape[-1]
-        times(pm.joint_frame_t, X, Y[..., :B])
-        flat[rows] = Y[..., :b].transpose(2, 0, 1)
+        times(pm.joint_frame_t, X, Y)
+        flat[rows] = Y[..., : rows.stop - rows.start].transpose(2, 0, 1)
     return out
 
 
