@@ -48,13 +48,15 @@ from .spatial import ad, adjoint, inverse, pose
 
 Array = NDArray[np.float64]
 
-CHUNK = 6144
+CHUNK = 10240
 """Most samples per chunk: a chunk costs a fixed ~130 µs of numpy calls (about 17 per joint)
 plus its samples, so wider chunks amortize that, while the working set leaves L2 for L3
 without a measurable loss (Panda, N = 1e4 and 1e5: 4096 to 5000 samples 10 to 15 % faster
-per sample than 1400; Talos reduced, 32 joints: 4096 about 8 % faster than 1400; N = 1e5 in
-chunks of 5883 as fast as in chunks of 4167, and N = 1e4 in two chunks of 5000 5 to 10 %
-faster than in three of 3334)."""
+per sample than 1400; Talos reduced, 32 joints: 4096 about 8 % faster than 1400). Measured
+on 2026-12-20, each interleaved with a pin.rnea loop that evicts the caches: N = 1e4 in
+two chunks of 5000 5 to 10 % faster than in three of 3334, and one chunk of 10000 4 to 7 %
+faster again; N = 1e5 in chunks of 10000 as fast as or faster than in chunks of 5883
+(0.89–0.93 vs 0.91–1.14 µs per sample)."""
 
 SINGLE_THREAD_PRODUCT = 65536 * 4
 """OpenBLAS computes a matrix product m×k by k×n on one thread while m·n·k is at most this
