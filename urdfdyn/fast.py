@@ -299,9 +299,7 @@ class _Rows:
 
     def __init__(self, am: AlignedModel, B: int):
         n = len(am.parent)
-        # Rows a whole number of 4 KiB pages apart fall in the same cache sets (B = 4096:
-        # the recursion ~15 % slower): such widths get one more LANES of columns.
-        B += LANES if B % 512 == 0 else 0
+        B = row_length(B)
         self.theta = np.empty((n, B))
         self.rates = np.empty((n, 3, B))
         self.c = np.empty((n, B))
@@ -349,6 +347,20 @@ def chunk_bounds(N: int, most: int, multiple: int = LANES) -> tuple[list[int], i
     B = max(multiple, -(-largest // multiple) * multiple)
     bounds = [N * k // chunks for k in range(chunks + 1)] if chunks else [0]
     return bounds, B
+
+
+def row_length(B: int, extra: int = 0) -> int:
+    """Floats to allocate per row of B samples (multiples of ``LANES``; the rows' first B
+    floats are used): B + ``extra``, and ``LANES`` more when that is a multiple of 512, whose
+    rows, 4 KiB apart, all fall into the same cache sets (the recursion of this module at
+    B = 4096 ~15 % slower; the CRBA's transposing copy out of rows of 512 floats, a 40-joint
+    chain at N = 2000, 13 µs per sample instead of 3).
+
+    >>> row_length(504), row_length(504, 8), row_length(512), row_length(720, 8)
+    (504, 520, 520, 728)
+    """
+    length = B + extra
+    return length + LANES if length % 512 == 0 else length
 
 
 def _padded(b: int) -> int:

@@ -81,8 +81,8 @@ CHUNK_ENTRIES = 24576
 5 % faster than 512 and 1024)."""
 
 _PAD = 8
-"""Extra samples per row of the chunk buffers: a row length that is not a power of two keeps
-the transposed copy to (B, nq, nq) from hitting one cache set."""
+"""Extra samples per row of the chunk buffers (:func:`fast.row_length`). (Rows of exactly B
+floats when B / 8 is odd were not faster on the Panda or Talos, in a noisy A/B.)"""
 
 _BUFSIZE = 256
 """The ufunc buffer size (elements) while the recursion, the mimic merges and the Cholesky
@@ -510,11 +510,24 @@ def mass_matrix_aligned(model: Model, q: Array) -> Array:
     blocks = crba_model(model).nonzero_blocks
     out = np.empty((N, nq, nq)) if blocks == ((0, nq, 0, nq),) else np.zeros((N, nq, nq))
     for rows, M in _mass_matrix_chunks(model, q):
-        # (nq, nq, B) component rows -> (B, nq, nq) samples, block by block.
+        # (nq, nq, B) component rows -> (B, nq, nq) samples, block by block; a tall block
+        # ROW_TILE rows at a time.
         B = rows.stop - rows.start
         for r0, r1, c0, c1 in blocks:
-            out[rows, r0:r1, c0:c1] = M[r0:r1, c0:c1, :B].transpose(2, 0, 1)
+            step = ROW_TILE if (r1 - r0) * (c1 - c0) > TILED_BLOCK else r1 - r0
+            for r in range(r0, r1, step):
+                top = min(r + step, r1)
+                out[rows, r:top, c0:c1] = M[r:top, c0:c1, :B].transpose(2, 0, 1)
     return out
+
+
+ROW_TILE = 8
+TILED_BLOCK = 2048
+"""The transposing copy of a block with more entries than ``TILED_BLOCK`` goes ``ROW_TILE``
+rows at a time: numpy copies sample by sample, reading one cache line (and, rows B apart, one
+page) per entry, and a whole (n, n) block's lines then stop fitting the caches and the TLB
+(80-joint chain, N = 2000, prefaulted output: 9.1 instead of 20.5 µs per sample; 40 joints
+2.7 instead of 2.9; 20 joints, untiled, 0.39 where 8 rows at a time cost 0.49)."""
 
 
 def forward_dynamics_aligned(model: Model, q: Array, rhs: Array) -> Array | None:
@@ -569,7 +582,7 @@ def _chunks(
         # block is reused (cheaper than fresh pages); what else was written is zeroed again:
         # the lower triangle between branches after a factorization, the merged mimic rows.
         if B not in blocks:
-            blocks[B] = np.zeros((n, n, B + _PAD))[:, :, :B]
+            blocks[B] = np.zeros((n, n, fast.row_length(B, _PAD)))[:, :, :B]
         elif K.mimic and for_cholesky:
             blocks[B].fill(0.0)
         elif K.mimic:
@@ -913,9 +926,9 @@ def _chunk_size(n: int) -> int:
 
 
 def _rows(shape: tuple[int, ...], B: int) -> Array:
-    """An uninitialized (*shape, B) array whose rows are padded to B + _PAD (a row stride
-    that is not a power of two spreads the rows over the cache sets)."""
-    return np.empty((*shape, B + _PAD))[..., :B]
+    """An uninitialized (*shape, B) array whose rows are padded to :func:`fast.row_length`
+    (B, _PAD), spread over the cache sets."""
+    return np.empty((*shape, fast.row_length(B, _PAD)))[..., :B]
 
 
 def _translate_inertia(p: Array, d: Array) -> None:
