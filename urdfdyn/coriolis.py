@@ -66,6 +66,12 @@ Arrangement for throughput (as in :mod:`urdfdyn.fast`):
    to keep the working arrays within ``CHUNK_BYTES``), whose
    arrays are kept from chunk to chunk and for the next call in the thread (fresh pages
    cost a fault each).
+
+The same terms without the velocity give the mass matrix, M_ij = Sᵢ · Pⱼ for i carrying j
+(:func:`mass_matrix_chunked`): one 6-vector dot product per pair, the result samples-first.
+The CRBA of :mod:`urdfdyn.fast_crba` carries each column through every joint between the
+two, and is faster on short branches; this is the path of long chains
+(:func:`root_frame_mass_matrix_pays`).
 """
 
 from __future__ import annotations
@@ -292,6 +298,87 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
     return C
 
 
+ROOT_FRAME_DEPTH = 16
+"""The mass matrix takes :func:`mass_matrix_chunked` when the joints carry on average at least
+this many joints (themselves included; a chain of n: (n + 1) / 2), else the CRBA of
+:mod:`urdfdyn.fast_crba`. Measured on 2026-12-20 (generated chains, N = 2000, three runs, each
+in its own process): the root-frame pairs 1.25–1.65 times as fast on a 40-joint chain and
+1.13–1.32 on an 80-joint one, 0.8–1.4 on a 20-joint one; 0.4–0.55 times on binary trees of
+15 to 63 joints, Talos and the Panda (the CRBA is faster on short branches)."""
+
+
+def root_frame_mass_matrix_pays(model: Model) -> bool:
+    """Whether the mass matrix of ``model`` is faster by :func:`mass_matrix_chunked`
+    (long chains: see ``ROOT_FRAME_DEPTH``); decided once per model."""
+    pays = _ROOT_FRAME_PAYS.get(model)
+    if pays is None:
+        n = model.n_joints
+        pays = n > 0 and bool(ancestry(model).sum() >= ROOT_FRAME_DEPTH * n)
+        _ROOT_FRAME_PAYS[model] = pays
+    return pays
+
+
+_ROOT_FRAME_PAYS: WeakKeyDictionary[Model, bool] = WeakKeyDictionary()
+
+
+def mass_matrix_chunked(model: Model, q: Array) -> Array:
+    """M (N, nq, nq) for q (N, nq), chunk by chunk, from the root-frame terms of the Coriolis
+    matrix above: M_ij = Sᵢ · Pⱼ for i carrying j (Pⱼ = Icⱼ Sⱼ), M_ji = M_ij, zero between
+    branches; M_q = Kᵀ M_θ K. The pairs are B small (n × 6)(6 × n) products that leave the
+    samples first: a 6-vector dot product per pair and no transposing copy, where
+    :mod:`urdfdyn.fast_crba` carries a column through every joint between the two, so this
+    is the faster one on long chains (:func:`root_frame_mass_matrix_pays`)."""
+    N, n, nq = q.shape[0], model.n_joints, model.nq
+    cc = constants(model)
+    M = np.empty((N, nq, nq))
+    per_chunk = min(CHUNK_ROWS // max(n, 1), CHUNK_BYTES // (8 * _doubles_per_sample(n)))
+    bounds, W = chunk_bounds(N, max(1, per_chunk), WIDTH)
+    work = _take_working_arrays(cc, W)
+    try:
+        theta = work["theta"]
+        for start, stop in pairwise(bounds):
+            rows = slice(start, stop)
+            b = stop - start
+            # θ = K q + offset as one product, joints first (θ = 0 beyond the samples).
+            np.matmul(cc.coordinate_matrix, q[rows].T, out=theta[:, :b])
+            if cc.offset is not None:
+                theta[:, :b] += cc.offset[:, None]
+            if b < W:
+                theta[:, b:] = 0.0
+            _mass_chunk(cc, theta, work)
+            if not cc.mimic:
+                _mass_pairs(cc, work, b, M[rows])
+                continue
+            # Kᵀ M_θ K: each mimic joint's row, then column, added (× multiplier) to its
+            # coordinate's; then the coordinates' rows and columns.
+            M_theta = _mass_pairs(cc, work, b, work["C"][:b])
+            for j, a, multiplier in cc.mimic:
+                M_theta[:, a] += multiplier * M_theta[:, j]
+            for j, a, multiplier in cc.mimic:
+                M_theta[:, :, a] += multiplier * M_theta[:, :, j]
+            if cc.primary_first:
+                M[rows] = M_theta[:, :nq, :nq]
+            else:
+                M[rows] = M_theta[:, cc.primary][:, :, cc.primary]
+    finally:
+        _keep_working_arrays(cc, W, work)
+    return M
+
+
+def _mass_pairs(cc: CoriolisConstants, work: dict[str, Array], b: int, out: Array) -> Array:
+    """M_θ (b, n, n) of the first b samples of a chunk (:func:`_mass_chunk` done) into
+    ``out``: Sᵢ · Pⱼ by b (n × 6)(6 × n) products, correct where i carries j; where j
+    strictly carries i (``lower_runs``) the entry (j, i) copied across (exactly symmetric),
+    zero between branches, a run of columns of a row at a time."""
+    S, P = work["S"][:, :, :b], work["F"][:, :, :b]
+    M = np.matmul(S.transpose(2, 1, 0), P.transpose(2, 0, 1), out=out)
+    for row, first, stop in cc.lower_runs:
+        M[:, row, first:stop] = M[:, first:stop, row]
+    for row, first, stop in cc.unrelated_runs:
+        M[:, row, first:stop] = 0.0
+    return M
+
+
 WIDTH = 8
 """The working width of a chunk is a multiple of this many samples (OpenBLAS's kernels round
 differently in their tails)."""
@@ -433,6 +520,120 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     n, B = theta.shape
     tmp = work["tmp"]  # (n, B) for products, also as a flat buffer
     flat = tmp.reshape(-1)
+    r = cc.turning
+    R, T, d = _poses_and_twists(cc, theta, work)
+    S = work["S"]
+    u, w = S[:3], S[3:]
+
+    # Body twists Vᵢ = Σ Sₗ θ̇ₗ over the joints l carrying i: one product with the constant
+    # ancestry matrix per component.
+    V, S_rate = work["V"], work["S_rate"]
+    for k in range(6):
+        np.multiply(S[k], theta_d, out=S_rate[k])
+    np.matmul(cc.carried_by, S_rate, out=V)
+    v, omega = V[:3], V[3:]
+
+    # Ṡᵢ = [Vᵢ, Sᵢ] = (ω × u + v × w, ω × w), with wᵢ beside it, for the pair products C_ji
+    # (i strictly carrying j) and Fⱼ: on the joints cc.rates only (the others are roots, with
+    # Ṡᵢ = [Sᵢ θ̇ᵢ, Sᵢ] = 0: their rows stay 0 from _take_working_arrays), wᵢ on cc.carriers
+    # (those that carry another joint). (w = 0 for the prismatic joints from cc.turning on:
+    # their terms in w are left out.)
+    Sd = work["Sd"]
+    lo, hi = cc.rates
+    rw = max(lo, min(hi, r))
+    _cross(omega[:, lo:hi], u[:, lo:hi], out=Sd[:3, lo:hi], tmp=flat)
+    _cross_add(v[:, lo:rw], w[:, lo:rw], out=Sd[:3, lo:rw], tmp=flat)
+    _cross(omega[:, lo:rw], w[:, lo:rw], out=Sd[3:6, lo:rw], tmp=flat)
+    Sd[6:, slice(*cc.carriers)] = w[:, slice(*cc.carriers)]
+
+    # Body inertias in the root frame, stored with their motion in Q (21, n, B) as
+    # c (0:3), ċ (3:6), J' (6:12), N (12:21, N[a, b] at 12 + 3a + b).
+    Q = work["Q"]
+    m = work["mass"]
+    _body_moments(cc, work, R, T, d)
+    moment, J_shifted = Q[0:3], Q[6:12]
+
+    # Their motion: ċ = m v + ω × c (the linear momentum), and N = ½J̇ − ½τ̂ (τ the angular
+    # momentum), which is ω̂J' + (c·v)I − v cᵀ (module docstring).
+    moment_d = Q[3:6]
+    _cross(omega, moment, out=moment_d, tmp=flat)
+    for k in range(3):
+        moment_d[k] += np.multiply(m, v[k], out=tmp)
+    N = Q[12:21].reshape(3, 3, n, B)
+    cv = np.multiply(moment, v, out=work["a3"])  # cv[k] = c_k v_k
+    for a in range(3):
+        a1, a2 = (a + 1) % 3, (a + 2) % 3
+        for b in range(3):
+            # (ω̂J')_ab = ω_{a+1} J'_{a+2,b} − ω_{a+2} J'_{a+1,b}; on the diagonal
+            # (c·v − v_a c_a) = c_{a+1} v_{a+1} + c_{a+2} v_{a+2}, off it − v_a c_b.
+            np.multiply(omega[a1], J_shifted[ENTRY[a2][b]], out=N[a, b])
+            N[a, b] -= np.multiply(omega[a2], J_shifted[ENTRY[a1][b]], out=tmp)
+            if a == b:
+                N[a, a] += cv[a1]
+                N[a, a] += cv[a2]
+            else:
+                N[a, b] -= np.multiply(v[a], moment[b], out=tmp)
+
+    # Composites: (c, ċ, J', N) summed over each subtree, one product with the constant
+    # subtree matrix per component; J' and N only on the joints before cc.turning (read in
+    # the terms in w only); then J = J' − tr(J') I on its diagonal rows.
+    Qc = work["Qc"]
+    np.matmul(cc.subtree, Q[:6], out=Qc[:6])
+    np.matmul(cc.subtree[:r], Q[6:], out=Qc[6:, :r])
+    moment, moment_d, J = Qc[0:3], Qc[3:6], Qc[6:12]
+    _trace_off(J, r, tmp)
+    N = Qc[12:21].reshape(3, 3, n, B)
+    mc = work["composite_mass"]
+
+    # Fⱼ = Icⱼ Ṡⱼ + Bcⱼ Sⱼ = (m u' + w' × c + w × ċ, c × u' + J w' + N w),
+    # Pⱼ = Icⱼ Sⱼ = (m u + w × c, c × u + J w), Gⱼ = Bcⱼᵀ Sⱼ = (0, ċ × u + Nᵀ w); their terms
+    # in w on the joints before cc.turning only (w = 0 beyond), Pⱼ and Gⱼ on the joints
+    # from cc.carried on (the others have no ancestor: unused).
+    # (Fⱼ's terms in Ṡⱼ on cc.rates, in w' on cc.rates before cc.turning: lo, hi, rw above.)
+    ud, wd = Sd[:3], Sd[3:6]
+    F = work["F"]
+    F[:, :lo] = 0.0
+    F[:, hi:] = 0.0
+    for k in range(3):
+        np.multiply(mc[lo:hi], ud[k, lo:hi], out=F[k, lo:hi])
+    _cross_add(wd[:, lo:rw], moment[:, lo:rw], out=F[:3, lo:rw], tmp=flat)
+    _cross_add(w[:, :r], moment_d[:, :r], out=F[:3, :r], tmp=flat)
+    _cross(moment[:, lo:hi], ud[:, lo:hi], out=F[3:, lo:hi], tmp=flat)
+    _sym_matvec_add(J[:, lo:rw], wd[:, lo:rw], out=F[3:, lo:rw], tmp=flat)
+    _matvec_add(N[:, :, :r], w[:, :r], out=F[3:, :r], tmp=flat)
+    lo = cc.carried
+    PG = work["PG"][:, lo:]
+    _momenta(cc, work, lo, PG[:6])
+    rl = max(lo, r)
+    u, w, moment_d = u[:, lo:], w[:, lo:], moment_d[:, lo:]
+    _cross(moment_d, u, out=PG[6:], tmp=flat)
+    N_transposed = N[:, :, lo:rl].transpose(1, 0, 2, 3)
+    _matvec_add(N_transposed, w[:, : rl - lo], out=PG[6:, : rl - lo], tmp=flat)
+
+
+def _mass_chunk(cc: CoriolisConstants, theta: Array, work: dict[str, Array]) -> None:
+    """Sᵢ and Pⱼ = Icⱼ Sⱼ (work["S"], and work["F"] for P) for theta (n, B), for the mass
+    matrix M_ij = Sᵢ · Pⱼ (i carrying j): the part of :func:`_chunk` without the velocity."""
+    r = cc.turning
+    R, T, d = _poses_and_twists(cc, theta, work)
+    Q, Qc = work["Q"], work["Qc"]
+    _body_moments(cc, work, R, T, d)
+    # Composites of c and J' (the latter on the joints before cc.turning), J = J' − tr(J') I.
+    np.matmul(cc.subtree, Q[0:3], out=Qc[0:3])
+    np.matmul(cc.subtree[:r], Q[6:12], out=Qc[6:12, :r])
+    _trace_off(Qc[6:12], r, work["tmp"])
+    _momenta(cc, work, 0, work["F"])
+
+
+def _poses_and_twists(
+    cc: CoriolisConstants, theta: Array, work: dict[str, Array]
+) -> tuple[Array, Array, Array]:
+    """The poses g_{0i} (work["pose"]), positions p (work["p"]) and joint twists Sᵢ
+    (work["S"]) for theta (n, B); returns the views (R, T, d) that :func:`_body_moments`
+    reads: R[k, a] = (Rᵢ e_k)_a, T = R J'_com by columns, d = R c'."""
+    n, B = theta.shape
+    tmp = work["tmp"]  # (n, B) for products, also as a flat buffer
+    flat = tmp.reshape(-1)
     # cos θ, sin θ from t = tan(θ/2) (numpy vectorizes tan, not cos and sin): with
     # w = 2 / (1 + t²), sin θ = t w and cos θ = 1 − t² w; on the joints before cc.turning
     # (the others slide).
@@ -480,7 +681,6 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     p = work["p"]
     np.copyto(p, pj.transpose(1, 0, 2))
     d = TD[:, 3].transpose(1, 0, 2)  # read once: a strided view
-    m = work["mass"]  # (n, B) rows of constants, like the two below
 
     # Joint twists Sᵢ = (u, w) with the axis a = R e_z: revolute (p × a, a), prismatic (a, 0)
     # (all of them from cc.turning on); the axes copied straight into their places.
@@ -493,31 +693,15 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
     if cc.prismatic.size:
         u[:, cc.prismatic] = R[2][:, cc.prismatic]
         w[:, cc.prismatic] = 0.0
+    return R, T, d
 
-    # Body twists Vᵢ = Σ Sₗ θ̇ₗ over the joints l carrying i: one product with the constant
-    # ancestry matrix per component.
-    V, S_rate = work["V"], work["S_rate"]
-    for k in range(6):
-        np.multiply(S[k], theta_d, out=S_rate[k])
-    np.matmul(cc.carried_by, S_rate, out=V)
-    v, omega = V[:3], V[3:]
 
-    # Ṡᵢ = [Vᵢ, Sᵢ] = (ω × u + v × w, ω × w), with wᵢ beside it, for the pair products C_ji
-    # (i strictly carrying j) and Fⱼ: on the joints cc.rates only (the others are roots, with
-    # Ṡᵢ = [Sᵢ θ̇ᵢ, Sᵢ] = 0: their rows stay 0 from _take_working_arrays), wᵢ on cc.carriers
-    # (those that carry another joint). (w = 0 for the prismatic joints from cc.turning on:
-    # their terms in w are left out.)
-    Sd = work["Sd"]
-    lo, hi = cc.rates
-    rw = max(lo, min(hi, r))
-    _cross(omega[:, lo:hi], u[:, lo:hi], out=Sd[:3, lo:hi], tmp=flat)
-    _cross_add(v[:, lo:rw], w[:, lo:rw], out=Sd[:3, lo:rw], tmp=flat)
-    _cross(omega[:, lo:rw], w[:, lo:rw], out=Sd[3:6, lo:rw], tmp=flat)
-    Sd[6:, slice(*cc.carriers)] = w[:, slice(*cc.carriers)]
-
-    # Body inertias in the root frame, stored with their motion in Q (21, n, B) as
-    # c (0:3), ċ (3:6), J' (6:12), N (12:21, N[a, b] at 12 + 3a + b).
-    Q = work["Q"]
+def _body_moments(
+    cc: CoriolisConstants, work: dict[str, Array], R: Array, T: Array, d: Array
+) -> None:
+    """Each body's first moment c (work["Q"][0:3]) and J' (["Q"][6:12]) in the root frame,
+    from the views (R, T, d) of :func:`_poses_and_twists`."""
+    Q, p, m, tmp = work["Q"], work["p"], work["mass"], work["tmp"]
     # c = m p + R c' (first moment about the root origin)
     moment = Q[0:3]
     np.multiply(m, p, out=moment)
@@ -532,68 +716,27 @@ def _chunk(cc: CoriolisConstants, theta: Array, theta_d: Array, work: dict[str, 
         np.einsum("knb,knb->nb", T[:, a], R[:, b], out=J_shifted[row])
         J_shifted[row] -= np.multiply(com[a], moment[b], out=tmp)
 
-    # Their motion: ċ = m v + ω × c (the linear momentum), and N = ½J̇ − ½τ̂ (τ the angular
-    # momentum), which is ω̂J' + (c·v)I − v cᵀ (module docstring).
-    moment_d = Q[3:6]
-    _cross(omega, moment, out=moment_d, tmp=flat)
-    for k in range(3):
-        moment_d[k] += np.multiply(m, v[k], out=tmp)
-    N = Q[12:21].reshape(3, 3, n, B)
-    cv = np.multiply(moment, v, out=work["a3"])  # cv[k] = c_k v_k
-    for a in range(3):
-        a1, a2 = (a + 1) % 3, (a + 2) % 3
-        for b in range(3):
-            # (ω̂J')_ab = ω_{a+1} J'_{a+2,b} − ω_{a+2} J'_{a+1,b}; on the diagonal
-            # (c·v − v_a c_a) = c_{a+1} v_{a+1} + c_{a+2} v_{a+2}, off it − v_a c_b.
-            np.multiply(omega[a1], J_shifted[ENTRY[a2][b]], out=N[a, b])
-            N[a, b] -= np.multiply(omega[a2], J_shifted[ENTRY[a1][b]], out=tmp)
-            if a == b:
-                N[a, a] += cv[a1]
-                N[a, a] += cv[a2]
-            else:
-                N[a, b] -= np.multiply(v[a], moment[b], out=tmp)
 
-    # Composites: (c, ċ, J', N) summed over each subtree, one product with the constant
-    # subtree matrix per component; J' and N only on the joints before cc.turning (read in
-    # the terms in w only); then J = J' − tr(J') I on its diagonal rows.
-    Qc = work["Qc"]
-    np.matmul(cc.subtree, Q[:6], out=Qc[:6])
-    np.matmul(cc.subtree[:r], Q[6:], out=Qc[6:, :r])
-    moment, moment_d, J = Qc[0:3], Qc[3:6], Qc[6:12]
+def _trace_off(J: Array, r: int, tmp: Array) -> None:
+    """J = J' − tr(J') I in place on its diagonal rows, on the joints before r."""
     trace = np.add(J[0, :r], J[1, :r], out=tmp[:r])
     trace += J[2, :r]
     J[:3, :r] -= trace
-    N = Qc[12:21].reshape(3, 3, n, B)
-    mc = work["composite_mass"]
 
-    # Fⱼ = Icⱼ Ṡⱼ + Bcⱼ Sⱼ = (m u' + w' × c + w × ċ, c × u' + J w' + N w),
-    # Pⱼ = Icⱼ Sⱼ = (m u + w × c, c × u + J w), Gⱼ = Bcⱼᵀ Sⱼ = (0, ċ × u + Nᵀ w); their terms
-    # in w on the joints before cc.turning only (w = 0 beyond), Pⱼ and Gⱼ on the joints
-    # from cc.carried on (the others have no ancestor: unused).
-    # (Fⱼ's terms in Ṡⱼ on cc.rates, in w' on cc.rates before cc.turning: lo, hi, rw above.)
-    ud, wd = Sd[:3], Sd[3:6]
-    F = work["F"]
-    F[:, :lo] = 0.0
-    F[:, hi:] = 0.0
-    for k in range(3):
-        np.multiply(mc[lo:hi], ud[k, lo:hi], out=F[k, lo:hi])
-    _cross_add(wd[:, lo:rw], moment[:, lo:rw], out=F[:3, lo:rw], tmp=flat)
-    _cross_add(w[:, :r], moment_d[:, :r], out=F[:3, :r], tmp=flat)
-    _cross(moment[:, lo:hi], ud[:, lo:hi], out=F[3:, lo:hi], tmp=flat)
-    _sym_matvec_add(J[:, lo:rw], wd[:, lo:rw], out=F[3:, lo:rw], tmp=flat)
-    _matvec_add(N[:, :, :r], w[:, :r], out=F[3:, :r], tmp=flat)
-    lo = cc.carried
+
+def _momenta(cc: CoriolisConstants, work: dict[str, Array], lo: int, P: Array) -> None:
+    """Pⱼ = Icⱼ Sⱼ = (m u + w × c, c × u + J w) (6, n − lo, B) of the joints from lo on, from
+    the composites in work["Qc"] (m, c, and J on the joints before cc.turning: w = 0 beyond)."""
+    r, flat = cc.turning, work["tmp"].reshape(-1)
+    S, Qc, mc = work["S"][:, lo:], work["Qc"], work["composite_mass"][lo:]
+    u, w = S[:3], S[3:]
+    moment, J = Qc[0:3, lo:], Qc[6:12]
     rl = max(lo, r)
-    PG = work["PG"][:, lo:]
-    u, w, moment, moment_d = u[:, lo:], w[:, lo:], moment[:, lo:], moment_d[:, lo:]
     for k in range(3):
-        np.multiply(mc[lo:], u[k], out=PG[k])
-    _cross_add(w[:, : rl - lo], moment[:, : rl - lo], out=PG[:3, : rl - lo], tmp=flat)
-    _cross(moment, u, out=PG[3:6], tmp=flat)
-    _sym_matvec_add(J[:, lo:rl], w[:, : rl - lo], out=PG[3:6, : rl - lo], tmp=flat)
-    _cross(moment_d, u, out=PG[6:], tmp=flat)
-    N_transposed = N[:, :, lo:rl].transpose(1, 0, 2, 3)
-    _matvec_add(N_transposed, w[:, : rl - lo], out=PG[6:, : rl - lo], tmp=flat)
+        np.multiply(mc, u[k], out=P[k])
+    _cross_add(w[:, : rl - lo], moment[:, : rl - lo], out=P[:3, : rl - lo], tmp=flat)
+    _cross(moment, u, out=P[3:6], tmp=flat)
+    _sym_matvec_add(J[:, lo:rl], w[:, : rl - lo], out=P[3:6, : rl - lo], tmp=flat)
 
 
 def _pairs(

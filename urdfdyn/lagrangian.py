@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .coriolis import coriolis_matrix_chunked
+from .coriolis import coriolis_matrix_chunked, mass_matrix_chunked, root_frame_mass_matrix_pays
 from .dynamics import GRAVITY, batch_states, inverse_dynamics
 from .fast_crba import mass_matrix_aligned
 from .fast_kinematics import potential_energy_batch
@@ -54,10 +54,11 @@ def mass_matrix(model: Model, q: ArrayLike) -> Array:
     inertias: O(n²) per sample, zero blocks between branches of the tree.
 
     Computed by the composite-rigid-body algorithm in the aligned joint frames, chunk by
-    chunk (:mod:`urdfdyn.fast_crba`); one state (shape (nq,)) takes a low-latency path in
-    the root frame (:func:`urdfdyn.fast_small.mass_matrix_one`) that agrees with it to
-    rounding. :func:`_mass_matrix_property2` is the same quantity in the root frame, kept
-    as the reference."""
+    chunk (:mod:`urdfdyn.fast_crba`), or on long chains from root-frame pair products
+    (:func:`urdfdyn.coriolis.mass_matrix_chunked`); one state (shape (nq,)) takes a
+    low-latency path in the root frame (:func:`urdfdyn.fast_small.mass_matrix_one`) that
+    agrees with it to rounding. :func:`_mass_matrix_property2` is the same quantity in the
+    root frame, kept as the reference."""
     M = mass_matrix_one(model, q)
     if M is not None:
         return M
@@ -67,7 +68,12 @@ def mass_matrix(model: Model, q: ArrayLike) -> Array:
         return mass_matrix_one(model, q)  # type: ignore[return-value]
     shape = q.shape
     n_samples = int(np.prod(shape[:-1], dtype=np.int64))
-    M = mass_matrix_aligned(model, np.reshape(q, (n_samples, model.nq)))
+    q_flat = np.reshape(q, (n_samples, model.nq))
+    if root_frame_mass_matrix_pays(model):
+        # long chains: root-frame pairs Sᵢ · Icⱼ Sⱼ, samples first (urdfdyn.coriolis)
+        M = mass_matrix_chunked(model, q_flat)
+    else:
+        M = mass_matrix_aligned(model, q_flat)
     return M.reshape(*shape, model.nq)
 
 
