@@ -27,6 +27,27 @@ def example_robot_urdfs() -> list[Path]:
     return sorted(d.rglob("*.urdf")) if d else []
 
 
+def loadable_example_robots(mimic: bool = True) -> list:
+    """A pytest parameter (the model, id the file name) for every example-robot-data URDF
+    that urdfdyn loads, its warnings silenced (the refused URDFs are asserted in
+    test_pinocchio_oracle)."""
+    import warnings
+
+    import pytest
+
+    import urdfdyn
+
+    params = []
+    for path in example_robot_urdfs():
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", urdfdyn.UrdfWarning)
+                params.append(pytest.param(urdfdyn.load(path, mimic=mimic), id=path.name))
+        except urdfdyn.UrdfError:
+            continue
+    return params
+
+
 def panda_traj_generator() -> ModuleType:
     """robots/make_panda_traj.py (the script that writes the Panda trajectories), imported
     once."""

@@ -15,7 +15,7 @@ from pathlib import Path
 import notes_robots as nr
 import numpy as np
 import pytest
-from robotdata import example_robot_urdfs
+from robotdata import loadable_example_robots
 
 import urdfdyn
 from urdfdyn import coriolis, dynamics, lagrangian
@@ -24,18 +24,6 @@ from urdfdyn.compare import random_states
 TOL = 1e-12
 ZERO_G = (0.0, 0.0, 0.0)
 ROBOTS = Path(__file__).resolve().parent.parent / "robots"
-
-
-def _loadable():
-    params = []
-    for path in example_robot_urdfs():
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", urdfdyn.UrdfWarning)
-                params.append(pytest.param(urdfdyn.load(path), id=path.name))
-        except urdfdyn.UrdfError:
-            continue  # the refused URDFs are asserted in test_pinocchio_oracle
-    return params
 
 
 def _planar_params() -> nr.Planar2Params:
@@ -75,7 +63,7 @@ def _reference(model, q, qd):
     return np.einsum("...ijk,...k->...ij", lagrangian.christoffel_symbols(model, q), qd)
 
 
-@pytest.mark.parametrize("model", _loadable() + _notes_robots())
+@pytest.mark.parametrize("model", loadable_example_robots() + _notes_robots())
 def test_equals_christoffel_reference(model, monkeypatch):
     # 5 states in chunks of 2: two full chunks and a partial one.
     monkeypatch.setattr(coriolis, "CHUNK_ROWS", 2 * max(model.n_joints, 1))
@@ -87,7 +75,7 @@ def test_equals_christoffel_reference(model, monkeypatch):
 
 @pytest.mark.parametrize(
     "model",
-    _loadable()
+    loadable_example_robots()
     + _notes_robots()
     + [
         pytest.param(urdfdyn.load(Path(__file__).parent / "urdfs" / name), id=name)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from reuse import check_alone_then_in_two_threads
-from robotdata import example_robot_urdfs
+from robotdata import loadable_example_robots
 
 import urdfdyn
 from urdfdyn import dynamics, fast, fast_small
@@ -25,19 +25,7 @@ TOLERANCE = 1e-12
 MIMIC_ARM = Path(__file__).parent / "urdfs" / "mimic_arm.urdf"  # multiplier 2, offset 0.1
 
 
-def _loadable():
-    models = []
-    for path in example_robot_urdfs():
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", urdfdyn.UrdfWarning)
-                models.append(pytest.param(urdfdyn.load(path), id=path.name))
-        except urdfdyn.UrdfError:
-            continue  # the refused URDFs are asserted in test_pinocchio_oracle
-    return models
-
-
-MODELS = _loadable()
+MODELS = loadable_example_robots()
 
 
 def _plain(model, q, qd, qdd, gravity=dynamics.GRAVITY):

@@ -5,13 +5,12 @@ the batch it is in."""
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 from measure import relative_error as _relative_error
-from robotdata import example_robot_urdfs
+from robotdata import loadable_example_robots
 
 import urdfdyn
 from urdfdyn import fast_kinematics, kinematics, lagrangian
@@ -21,19 +20,10 @@ TOLERANCE = 1e-13
 MIMIC_ARM = Path(__file__).parent / "urdfs" / "mimic_arm.urdf"  # multiplier 2, offset 0.1
 
 
-def _loadable():
-    models = [pytest.param(urdfdyn.load(MIMIC_ARM, mimic=True), id="mimic_arm")]
-    for path in example_robot_urdfs():
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", urdfdyn.UrdfWarning)
-                models.append(pytest.param(urdfdyn.load(path, mimic=True), id=path.name))
-        except urdfdyn.UrdfError:
-            continue  # the refused URDFs are asserted in test_pinocchio_oracle
-    return models
-
-
-MODELS = _loadable()
+MODELS = [
+    pytest.param(urdfdyn.load(MIMIC_ARM, mimic=True), id="mimic_arm"),
+    *loadable_example_robots(),
+]
 
 
 def _deepest(model):

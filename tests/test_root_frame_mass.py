@@ -5,13 +5,12 @@ generated 40-joint chain that the dispatch sends there."""
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 from measure import relative_error
-from robotdata import example_robot_urdfs
+from robotdata import loadable_example_robots
 
 import urdfdyn
 from urdfdyn import coriolis, fast_crba, lagrangian
@@ -60,14 +59,7 @@ def long_chain_urdf(n: int, seed: int) -> str:
 
 
 def _robots():
-    params = []
-    for path in example_robot_urdfs():
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", urdfdyn.UrdfWarning)
-                params.append(pytest.param(urdfdyn.load(path), id=path.name))
-        except urdfdyn.UrdfError:
-            continue  # the refused URDFs are asserted in test_pinocchio_oracle
+    params = loadable_example_robots()
     for name in ("mimic_arm.urdf", "mimic_gripper.urdf"):
         params.append(pytest.param(urdfdyn.load(URDFS / name), id=name))
     params.append(pytest.param(urdfdyn.load_string(long_chain_urdf(40, seed=1)), id="chain_40"))

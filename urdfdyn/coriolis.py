@@ -257,38 +257,19 @@ def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
     N, n, nq = q.shape[0], model.n_joints, model.nq
     cc = constants(model)
     C = np.empty((N, nq, nq))
-    # Equal chunks at one working width W, a multiple of WIDTH (θ = θ̇ = 0 beyond the
-    # samples): a sample's products then do not depend on where it sits in the batch.
-    per_chunk = min(CHUNK_ROWS // max(n, 1), CHUNK_BYTES // (8 * _doubles_per_sample(n)))
-    bounds, W = chunk_bounds(N, max(1, per_chunk), WIDTH)
+    bounds, W = _chunk_bounds(N, n)
     work = _take_working_arrays(cc, W)
     try:
         theta, theta_d = work["theta"], work["theta_d"]
         for start, stop in pairwise(bounds):
             rows = slice(start, stop)
             b = stop - start
-            # θ = K q + offset and θ̇ = K q̇ (:meth:`~urdfdyn.model.Model.joint_positions`) as
-            # one product each, joints first (K's entries multiply exactly: 0, 1, multipliers).
-            np.matmul(cc.coordinate_matrix, q[rows].T, out=theta[:, :b])
-            if cc.offset is not None:
-                theta[:, :b] += cc.offset[:, None]
-            np.matmul(cc.coordinate_matrix, qd[rows].T, out=theta_d[:, :b])
-            if b < W:
-                theta[:, b:] = 0.0
-                theta_d[:, b:] = 0.0
+            _joint_rows(cc, q[rows], theta, offset=True)
+            _joint_rows(cc, qd[rows], theta_d)
             _chunk(cc, theta, theta_d, work)
             if cc.mimic and not cc.leaf_mimic:
-                # Sᵀ C_θ S: each mimic joint's row, then column, added (× multiplier) to its
-                # coordinate's; then the coordinates' rows and columns.
                 C_theta = _pairs(cc, work, b, cc.lower_runs, cc.unrelated_runs, work["C"][:b])
-                for j, a, multiplier in cc.mimic:
-                    C_theta[:, a] += multiplier * C_theta[:, j]
-                for j, a, multiplier in cc.mimic:
-                    C_theta[:, :, a] += multiplier * C_theta[:, :, j]
-                if cc.primary_first:
-                    C[rows] = C_theta[:, :nq, :nq]
-                else:
-                    C[rows] = C_theta[:, cc.primary][:, :, cc.primary]
+                _to_coordinates(cc, C_theta, C[rows])
             elif cc.mimic:
                 _leaf_mimic_pairs(cc, work, b, C[rows])
             else:
@@ -331,38 +312,57 @@ def mass_matrix_chunked(model: Model, q: Array) -> Array:
     N, n, nq = q.shape[0], model.n_joints, model.nq
     cc = constants(model)
     M = np.empty((N, nq, nq))
-    per_chunk = min(CHUNK_ROWS // max(n, 1), CHUNK_BYTES // (8 * _doubles_per_sample(n)))
-    bounds, W = chunk_bounds(N, max(1, per_chunk), WIDTH)
+    bounds, W = _chunk_bounds(N, n)
     work = _take_working_arrays(cc, W)
     try:
         theta = work["theta"]
         for start, stop in pairwise(bounds):
             rows = slice(start, stop)
             b = stop - start
-            # θ = K q + offset as one product, joints first (θ = 0 beyond the samples).
-            np.matmul(cc.coordinate_matrix, q[rows].T, out=theta[:, :b])
-            if cc.offset is not None:
-                theta[:, :b] += cc.offset[:, None]
-            if b < W:
-                theta[:, b:] = 0.0
+            _joint_rows(cc, q[rows], theta, offset=True)
             _mass_chunk(cc, theta, work)
             if not cc.mimic:
                 _mass_pairs(cc, work, b, M[rows])
                 continue
-            # Kᵀ M_θ K: each mimic joint's row, then column, added (× multiplier) to its
-            # coordinate's; then the coordinates' rows and columns.
-            M_theta = _mass_pairs(cc, work, b, work["C"][:b])
-            for j, a, multiplier in cc.mimic:
-                M_theta[:, a] += multiplier * M_theta[:, j]
-            for j, a, multiplier in cc.mimic:
-                M_theta[:, :, a] += multiplier * M_theta[:, :, j]
-            if cc.primary_first:
-                M[rows] = M_theta[:, :nq, :nq]
-            else:
-                M[rows] = M_theta[:, cc.primary][:, :, cc.primary]
+            _to_coordinates(cc, _mass_pairs(cc, work, b, work["C"][:b]), M[rows])
     finally:
         _keep_working_arrays(cc, W, work)
     return M
+
+
+def _chunk_bounds(N: int, n: int) -> tuple[list[int], int]:
+    """The chunks of N samples for n joints: equal, at one working width W, a multiple of
+    WIDTH (θ = θ̇ = 0 beyond the samples: a sample's products then do not depend on where it
+    sits in the batch), near ``CHUNK_ROWS // n`` samples or fewer, to keep the working arrays
+    within ``CHUNK_BYTES``."""
+    per_chunk = min(CHUNK_ROWS // max(n, 1), CHUNK_BYTES // (8 * _doubles_per_sample(n)))
+    return chunk_bounds(N, max(1, per_chunk), WIDTH)
+
+
+def _joint_rows(cc: CoriolisConstants, x_q: Array, out: Array, offset: bool = False) -> None:
+    """θ = K q (+ offset) (or θ̇ = K q̇) into the rows out (n, W) for the chunk's x_q (b, nq),
+    as one product, joints first (K's entries multiply exactly: 0, 1, multipliers;
+    :meth:`~urdfdyn.model.Model.joint_positions`), 0 beyond the b samples."""
+    b = x_q.shape[0]
+    np.matmul(cc.coordinate_matrix, x_q.T, out=out[:, :b])
+    if offset and cc.offset is not None:
+        out[:, :b] += cc.offset[:, None]
+    out[:, b:] = 0.0
+
+
+def _to_coordinates(cc: CoriolisConstants, X_theta: Array, out: Array) -> None:
+    """Kᵀ X_θ K (b, nq, nq) into ``out`` from X_θ (b, n, n) (overwritten): each mimic joint's
+    row, then column, added (× multiplier) to its coordinate's; then the coordinates' rows
+    and columns."""
+    nq = len(cc.primary)
+    for j, a, multiplier in cc.mimic:
+        X_theta[:, a] += multiplier * X_theta[:, j]
+    for j, a, multiplier in cc.mimic:
+        X_theta[:, :, a] += multiplier * X_theta[:, :, j]
+    if cc.primary_first:
+        out[...] = X_theta[:, :nq, :nq]
+    else:
+        out[...] = X_theta[:, cc.primary][:, :, cc.primary]
 
 
 def _mass_pairs(cc: CoriolisConstants, work: dict[str, Array], b: int, out: Array) -> Array:
