@@ -277,10 +277,14 @@ class _Frames:
     def twists(self, X: Array) -> Array:
         """Sᵢ (k, 6, B) in the root frame from the pose rows X (k, 16, B): (p × ω, ω), or
         (ω, 0) for a slide, ω = R e_z."""
-        omega, p = X[:, _COLUMN[2]], X[:, _COLUMN[3]]
-        S = np.empty((len(self.joints), 6, X.shape[-1]))
+        return self._twists(X[:, _COLUMN[2]], X[:, _COLUMN[3]])
+
+    def _twists(self, omega: Array, d: Array) -> Array:
+        """The joint twists (k, 6, B) with axes ω (k, 3, B) through points d (k, 3, B):
+        (d × ω, ω), or (ω, 0) for a slide."""
+        S = np.empty((len(self.joints), 6, omega.shape[-1]))
         np.copyto(S[:, 3:], np.where(self.revolute, omega, 0.0))
-        np.copyto(S[:, :3], np.where(self.revolute, cross_rows(p, omega), omega))
+        np.copyto(S[:, :3], np.where(self.revolute, cross_rows(d, omega), omega))
         return S
 
     def poses(self, X: Array) -> Array:
@@ -299,11 +303,7 @@ class _Frames:
         np.copyto(pair[:, 0], X[:, _COLUMN[2]])
         np.subtract(X[:, _COLUMN[3]], p_f, pair[:, 1])
         turned = np.einsum("mrb,kjmb->kjrb", R_f, pair)
-        omega_f, d_f = turned[:, 0], turned[:, 1]
-        S = np.empty((len(self.joints), 6, B))
-        np.copyto(S[:, 3:], np.where(self.revolute, omega_f, 0.0))
-        np.copyto(S[:, :3], np.where(self.revolute, cross_rows(d_f, omega_f), omega_f))
-        return S
+        return self._twists(turned[:, 0], turned[:, 1])
 
     def motion(self, S: Array, theta_d: Array, theta_dd: Array) -> tuple[Array, Array]:
         """(V^s_f, V̇^s_f) (F', 6, B) of the moving frames from the joint twists S (k, 6, B)
@@ -405,9 +405,10 @@ def frame_state_batch(
     if not fr.moving or N == 0:
         return g, Jb, V_out, Vd_out
     k, flat = len(fr.joints), g.reshape(N, F, POSE_ROWS)
+    qdd = np.zeros_like(qd) if qdd is None else qdd
     for rows, X in _pose_rows_of(model, q, fr.joints):
         b, B = rows.stop - rows.start, X.shape[-1]
-        theta_d, theta_dd = fr.rates(rows, B, qd, np.zeros_like(qd) if qdd is None else qdd)
+        theta_d, theta_dd = fr.rates(rows, B, qd, qdd)
         Y = fr.poses(X)
         flat[rows, fr.moving] = Y[..., :b].transpose(2, 0, 1)
         Vs, Vds = fr.motion(fr.twists(X), theta_d, theta_dd)
