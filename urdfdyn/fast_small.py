@@ -578,7 +578,7 @@ def _poses(sm: SmallModel, w: _Work) -> Array:
 def _forces(sm: SmallModel, w: _Work) -> Array:
     """Y (n, n), Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij), from ``w.y``: the bases
     b = (cos θ, sin θ, 1, θ) of the parent and of the joint (m, 2, 4) and the rates R
-    (m, 12) of :class:`SmallModel`, flattened and joined (20 m,); the array is ``w``'s."""
+    (2, m, 6) of :class:`SmallModel`, flattened and joined (20 m,); the array is ``w``'s."""
     _poses(sm, w)
     # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ (1 for the root); S̃ θ̇ and S̃ θ̈ ((0, Ṽ̇₀) for the root)
     w.P_flat.take(sm.twist_entries, out=w.S, mode="wrap")
