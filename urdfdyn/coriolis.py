@@ -47,12 +47,13 @@ C_aa + m² C_jj on the diagonal (a and j are unrelated), so the pairs are taken 
 Arrangement for throughput (as in :mod:`urdfdyn.fast`):
 
 1. joint frames turned so that every axis is z: the joint motion turns two columns of the
-   root rotation in the pose recursion (cos θ, sin θ from tan(θ/2): numpy vectorizes tan,
-   not cos and sin), the only step that runs joint by joint besides the sums over parents;
-   the constant parts R_H, p_H and R J'_com, R c' are one matrix product per joint;
-   the sums over the ancestors (body twists) and over the subtrees (composites) are one
-   product per component with a constant 0/1 matrix (in-place sums between joints of one
-   array would make numpy copy its operand: their extents interleave);
+   root rotation in the pose recursion (cos θ, sin θ from tan(θ/2), :func:`fast.cos_sin`:
+   numpy vectorizes tan, not cos and sin), the only step that runs joint by joint besides
+   the sums over parents; the constant parts R_H, p_H and R J'_com, R c' are one matrix
+   product per joint; the sums over the ancestors (body twists) and over the subtrees
+   (composites) are one product per component with a constant 0/1 matrix (in-place sums
+   between joints of one array would make numpy copy its operand: their extents
+   interleave);
 2. everything else on (component, joint, sample) arrays, one contiguous row per component
    (numpy's operations on strided or broadcast rows cost about twice as much), so that each
    formula above is a few vector operations over all joints and samples; the terms in w
@@ -84,7 +85,7 @@ from weakref import WeakKeyDictionary
 import numpy as np
 from numpy.typing import NDArray
 
-from .fast import chunk_bounds, rotation_taking_z_to
+from .fast import chunk_bounds, cos_sin, rotation_taking_z_to
 from .kinematics import ancestry
 from .model import Model
 from .spatial import adjoint, first_moment, pose
@@ -634,18 +635,11 @@ def _poses_and_twists(
     n, B = theta.shape
     tmp = work["tmp"]  # (n, B) for products, also as a flat buffer
     flat = tmp.reshape(-1)
-    # cos θ, sin θ from t = tan(θ/2) (numpy vectorizes tan, not cos and sin): with
-    # w = 2 / (1 + t²), sin θ = t w and cos θ = 1 − t² w; on the joints before cc.turning
-    # (the others slide).
+    # cos θ, sin θ (fast.cos_sin: from tan(θ/2)) on the joints before cc.turning (the others
+    # slide).
     r = cc.turning
-    t = np.multiply(theta[:r], 0.5, out=work["s"][:r])
-    np.tan(t, out=t)
-    c = np.multiply(t, t, out=work["c"][:r])
-    w = np.add(c, 1.0, out=tmp[:r])
-    np.divide(2.0, w, out=w)
-    s = np.multiply(t, w, out=t)
-    c *= w
-    np.subtract(1.0, c, out=c)
+    c, s = work["c"][:r], work["s"][:r]
+    cos_sin(theta[:r], c, s)
     # A pose is stored as 4 rows of 3 components: the columns of the rotation, the position.
     pose = work["pose"]
     Rj, pj = pose[:, :3], pose[:, 3]  # Rj[i, k] = Rᵢ e_k
