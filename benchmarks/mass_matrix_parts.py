@@ -53,9 +53,7 @@ def main() -> None:
     def recursion_and_copy() -> None:
         # the copy of mass_matrix_aligned, into a result whose pages are touched already
         for rows, M in fast_crba._mass_matrix_chunks(rob.model, q):
-            b = rows.stop - rows.start
-            for r0, r1, c0, c1 in blocks:
-                touched[rows, r0:r1, c0:c1] = M[r0:r1, c0:c1, :b].transpose(2, 0, 1)
+            fast_crba.samples_first(M, blocks, touched[rows])
 
     def fresh_result() -> None:
         np.empty((N, nq, nq)).fill(1.0)

@@ -510,15 +510,20 @@ def mass_matrix_aligned(model: Model, q: Array) -> Array:
     blocks = crba_model(model).nonzero_blocks
     out = np.empty((N, nq, nq)) if blocks == ((0, nq, 0, nq),) else np.zeros((N, nq, nq))
     for rows, M in _mass_matrix_chunks(model, q):
-        # (nq, nq, B) component rows -> (B, nq, nq) samples, block by block; a tall block
-        # ROW_TILE rows at a time.
-        B = rows.stop - rows.start
-        for r0, r1, c0, c1 in blocks:
-            step = ROW_TILE if (r1 - r0) * (c1 - c0) > TILED_BLOCK else r1 - r0
-            for r in range(r0, r1, step):
-                top = min(r + step, r1)
-                out[rows, r:top, c0:c1] = M[r:top, c0:c1, :B].transpose(2, 0, 1)
+        samples_first(M, blocks, out[rows])
     return out
+
+
+def samples_first(M: Array, blocks: tuple[tuple[int, int, int, int], ...], out: Array) -> None:
+    """out (b, nq, nq) ← M (nq, nq, B ≥ b) as samples, on the entries of ``blocks`` (rows
+    r0..r1−1, columns c0..c1−1 each), block by block; a block of more than ``TILED_BLOCK``
+    entries ``ROW_TILE`` rows at a time."""
+    b = out.shape[0]
+    for r0, r1, c0, c1 in blocks:
+        step = ROW_TILE if (r1 - r0) * (c1 - c0) > TILED_BLOCK else r1 - r0
+        for r in range(r0, r1, step):
+            top = min(r + step, r1)
+            out[:, r:top, c0:c1] = M[r:top, c0:c1, :b].transpose(2, 0, 1)
 
 
 ROW_TILE = 8
@@ -688,17 +693,10 @@ def _joint_mass_matrix(
     # joint (rows lo..hi−1, contiguous per component); a sliding leaf's z = (d, d², 0, 0, 1).
     trig = trig_rows.reshape(5, n, B)
     lo, hi = K.turned
-    # cos θ, sin θ from t = tan(θ/2) (numpy's float64 tan is vectorized, its cos and sin
-    # are not): w = 2 / (1 + t²), sin θ = t w, cos θ = 1 − t² w.
+    # cos θ, sin θ from t = tan(θ/2) (fast.cos_sin: numpy's float64 tan is vectorized, its
+    # cos and sin are not).
     c, s, s_s, c_s = trig[0, lo:hi], trig[1, lo:hi], trig[2, lo:hi], trig[3, lo:hi]
-    np.multiply(theta[lo:hi], 0.5, out=s)
-    np.tan(s, out=s)
-    np.multiply(s, s, out=c)
-    np.add(c, 1.0, out=s_s)
-    np.divide(2.0, s_s, out=s_s)
-    np.multiply(s, s_s, out=s)
-    np.multiply(c, s_s, out=c)
-    np.subtract(1.0, c, out=c)
+    fast.cos_sin(theta[lo:hi], c, s)
     # sin² θ and cos θ sin θ for the rotational inertias.
     np.multiply(s, s, out=s_s)
     np.multiply(c, s, out=c_s)
