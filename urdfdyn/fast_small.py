@@ -28,17 +28,22 @@ and wrenches written in swapped rows (ω, v) and (m, f), Ṽ = Pᵀ Ṽ^s and F�
 Arranged for the cost per numpy call (about 0.3 to 1 µs each here, far above the arithmetic):
 the state (q, q̇, q̈, V̇₀) enters through one matrix product whose floats, read as complex
 numbers, have entries iθ that give cos θ and sin θ by one exp (e^{iθ} = cos θ + i sin θ);
-products of two vectors per joint are taken on equal-shape gathers (``take``) and outer
-products by matmul, not broadcast (a broadcast multiply costs more per call); 2-D products
-by ``ndarray.dot``, which costs less per call than the matmul ufunc; every step writes into
-arrays made once per thread and model, through views bound once (:class:`_Work`).
+products of entries of two vectors per joint are taken on equal-shape gathers (``take``,
+one gather from one array for both factors) of the entries that are used, not by outer
+products (a stacked matmul, or a broadcast multiply, costs about three times a multiply of
+contiguous operands); 2-D products by ``ndarray.dot``, which costs less per call than the
+matmul ufunc; every step writes into arrays made once per thread and model, and is bound to
+its views once, as a ``functools.partial`` (:class:`_Work`): a call costs less so than the
+attribute look-ups it replaces (the Panda's τ 1.2 times as fast).
 """
 
 from __future__ import annotations
 
 import threading
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 from numpy.typing import NDArray
@@ -70,10 +75,14 @@ class SmallModel:
     ``jumps`` (m,) the ancestor index arrays of the rest of the doubling scan;
     ``twist_entries`` (2, m, 6) the entries of the flattened P that are S̃ᵢ = Π Pᵢ ξᵢ, twice
     (for the root the diagonal of 1: S̃ = 1, so that S̃ ∘ R is (0, Ṽ̇₀) there); ``descent``
-    [Aᵀ | Aᵀ | 1] (n, n + m) and ``descent_joints`` Aᵀ (n, n) (A the ancestry as floats);
-    ``ad_table`` (36, 6) with Π ad_{ΠṼ} ΠX̃ = vec(Ṽ X̃ᵀ) ad_table; ``force`` (n, 6, 48) with
-    F̃ = Π (M V̇ − adᵀ_V M V) = force [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)]; ``coordinate_ancestry`` K (n², nq)
-    with K[(i, j), k] = A_ij S_ik: τ_q = vec(Y) K for Y_ij = S̃ᵢᵀ F̃^s_j.
+    [Aᵀ | 1 | Aᵀ] (n, m + n) and ``descent_joints`` Aᵀ (n, n) (A the ancestry as floats);
+    ``ad_table`` (k, 6) with Π ad_{ΠṼ} ΠX̃ = Σ_t Ṽ_a X̃_b ad_table[t] over the k products
+    t = (a, b) it reads, and ``ad_entries`` (2, n k) their factors' entries in
+    ``_Work.vectors`` (joint by joint); ``force`` (n, 6, 12 + k') with
+    F̃ = Π (M V̇ − adᵀ_V M V) = force z, z = [Ṽ; Ṽ̇; (Ṽ_a Ṽ_b)] over the k' products a ≤ b
+    that the gyroscopic term reads, and ``z_entries`` (2, n (12 + k')) the factors of z in
+    ``_Work.body_source`` (Ṽ, Ṽ̇ times its last entry, 1); ``coordinate_ancestry`` K
+    (n², nq) with K[(i, j), k] = A_ij S_ik: τ_q = vec(Y) K for Y_ij = S̃ᵢᵀ F̃^s_j.
 
     For the mass matrix: ``position_map`` (nq + 1, 8 m), the rows of ``state_map`` that
     (q, 1) reads, and only its columns of the bases; ``inertia`` (n, 6, 6) the body
@@ -94,7 +103,9 @@ class SmallModel:
     descent: Array
     descent_joints: Array
     ad_table: Array
+    ad_entries: NDArray[np.int64]
     force: Array
+    z_entries: NDArray[np.int64]
     coordinate_ancestry: Array
     position_map: Array
     inertia: Array
@@ -177,12 +188,44 @@ def small_model(model: Model) -> SmallModel:
     twist_entries = (36 * np.arange(n)[:, None] + 6 * SWAP + column[:, None]).ravel()
     twist_entries = np.append(twist_entries, 36 * n + 7 * np.arange(6)).reshape(m, 6)
     e = np.eye(6)
+    # Π ad_{ΠṼ} ΠX̃ = Σ_ab Ṽ_a X̃_b ad_table[6 a + b]: only the products (a, b) of its
+    # nonzero rows are formed, gathered from the rows of _Work.vectors (Ṽ^s of joint i at
+    # row 2 m + n + i, X̃ = S̃ᵢ θ̇ᵢ at row i)
     ad_table = np.stack([ad(e[a])[SWAP][:, b] for a in SWAP for b in SWAP])
-    force = np.zeros((n, 6, 48))
+    ad_pairs = np.flatnonzero(ad_table.any(axis=1))
+    first, second = np.divmod(ad_pairs, 6)
+    joint_rows = 6 * np.arange(n)[:, None]
+    ad_entries = np.stack(
+        [(6 * (2 * m + n) + joint_rows + first).ravel(), (joint_rows + second).ravel()]
+    )
+    # F̃ = force [Ṽ; Ṽ̇; (Ṽ_a Ṽ_b)] with the products of the body twist's entries a ≤ b that
+    # the gyroscopic term −adᵀ_V M V reads (ṼṼᵀ is symmetric: its (a, b) and (b, a) columns
+    # are added)
+    quadratic = np.zeros((n, 6, 6, 6))
     for i in range(n):
         M = am.M[i]
         Q = np.stack([-ad(e[a]).T @ M @ e[b] for a in SWAP for b in SWAP], axis=1)
-        force[i, :, 6:] = np.hstack([M[SWAP][:, SWAP], Q[SWAP]])
+        quadratic[i] = Q[SWAP].reshape(6, 6, 6)
+    quadratic = quadratic + quadratic.transpose(0, 1, 3, 2)
+    upper_a, upper_b = np.triu_indices(6)
+    quadratic = quadratic[:, :, upper_a, upper_b]
+    kept = np.flatnonzero(quadratic.any(axis=(0, 1)))
+    diagonal = upper_a[kept] == upper_b[kept]
+    quadratic[:, :, kept[diagonal]] *= 0.5
+    k = len(kept)
+    force = np.zeros((n, 6, 12 + k))
+    for i in range(n):
+        force[i, :, 6:12] = am.M[i][SWAP][:, SWAP]
+    force[:, :, 12:] = quadratic[:, :, kept]
+    # z's factors in the body twists Ṽ, Ṽ̇ (n, 12) and a 1 after them (entry 12 n): Ṽ and Ṽ̇
+    # times 1, then the pairs (a, b)
+    body_rows = 12 * np.arange(n)[:, None]
+    z_entries = np.stack(
+        [
+            np.hstack([body_rows + np.arange(12), body_rows + upper_a[kept]]).ravel(),
+            np.hstack([np.full((n, 12), 12 * n), body_rows + upper_b[kept]]).ravel(),
+        ]
+    )
     result = SmallModel(
         nq=nq,
         n=n,
@@ -197,10 +240,12 @@ def small_model(model: Model) -> SmallModel:
             ]
         ).reshape(2, 16 * m),
         ancestry=A,
-        descent=np.hstack([A.T, A.T, np.ones((n, 1))]),
+        descent=np.hstack([A.T, np.ones((n, 1)), A.T]),
         descent_joints=A.T.copy(),
-        ad_table=ad_table,
+        ad_table=ad_table[ad_pairs].copy(),
+        ad_entries=ad_entries,
         force=force,
+        z_entries=z_entries,
         coordinate_ancestry=(A[:, :, None] * model.coordinate_matrix[:, None, :]).reshape(
             n * n, nq
         ),
@@ -224,6 +269,7 @@ def small_model(model: Model) -> SmallModel:
 
 
 _ONE = np.ones(1)
+_FLOAT64 = np.dtype(np.float64)
 
 
 class _Work:
@@ -235,8 +281,12 @@ class _Work:
 
     def __init__(self, sm: SmallModel) -> None:
         n, m, nq = sm.n, sm.n + 1, sm.nq
-        # x = (q, q̇, q̈, V̇₀, 1) -> y: the bases' complex entries (turns), then the rates
+        # x = (q, q̇, q̈, V̇₀, 1) -> y: the bases' complex entries (turns), then the rates;
+        # its parts written by slice assignment (which costs less than np.concatenate)
         self.x = np.empty(3 * nq + 7)
+        self.x_q, self.x_qd, self.x_qdd = self.x[:nq], self.x[nq : 2 * nq], self.x[2 * nq : 3 * nq]
+        self.x_base = self.x[3 * nq : 3 * nq + 6]
+        self.x[-1] = 1.0
         self.finite = np.empty(3 * nq + 7, dtype=bool)
         self.no_acceleration = np.zeros(nq)
         self.y = np.empty(20 * m)
@@ -255,31 +305,33 @@ class _Work:
         P = self.poses[-1]
         self.P_flat = P.reshape(36 * m)
         self.P_joints = P[:n]
-        # _forces: S̃ twice (2, m, 6); the rows summed over the ancestry (2 m + n, 6): S̃ θ̇,
-        # the ad terms, S̃ θ̈ (the root's: Ṽ̇₀), so that S̃ ∘ R writes the first and the last m
-        # and [ad terms; S̃ θ̈] is one block; [Ṽ^s; Ṽ̇^s] (2, n, 6); the outer products
-        # Ṽ^s (S̃ θ̇)ᵀ; z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)] (n, 48, 1); F̃, F̃^s; Y
+        # _forces: S̃ twice (2, m, 6); the rows ``vectors`` (2 m + 3 n, 6): S̃ θ̇, S̃ θ̈ (the
+        # root's: 0, Ṽ̇₀), the ad terms, Ṽ^s, Ṽ̇^s, so that S̃ ∘ R writes the first 2 m, the
+        # rows summed for Ṽ̇^s are one block, and the ad terms' factors are one gather; its
+        # gathered factors (2, k n) and products (n, k); z = [Ṽ; Ṽ̇; (Ṽ_a Ṽ_b)] (n, 12 + k', 1)
+        # and its gathered factors (2, k' n); F̃, F̃^s; Y
         self.S = np.empty((2, m, 6))
         self.S_joints = self.S[0, :n]
-        self.sums = np.empty((2 * m + n, 6))
-        self.S_rates = np.lib.stride_tricks.as_strided(
-            self.sums, (2, m, 6), ((m + n) * 48, 48, 8), writeable=True
-        )
-        self.S_rate_joints = self.sums[:n]
-        self.S_rate_rows = self.sums[:n, None, :]
-        self.ad_terms = self.sums[m : m + n]
-        self.accelerations = self.sums[m:]
-        self.X = np.empty((2, n, 6))
+        self.vectors = np.empty((2 * m + 3 * n, 6))
+        self.vectors_flat = self.vectors.reshape(6 * (2 * m + 3 * n))
+        self.S_rates = self.vectors[: 2 * m].reshape(2, m, 6)
+        self.S_rate_joints = self.vectors[:n]
+        self.accelerations = self.vectors[m : 2 * m + n]
+        self.ad_terms = self.vectors[2 * m : 2 * m + n]
+        self.X = self.vectors[2 * m + n :].reshape(2, n, 6)
         self.V, self.Vd = self.X
-        self.V_columns = self.V[:, :, None]
         self.X_joints = self.X.transpose(1, 0, 2)
-        self.outer = np.empty((n, 6, 6))
-        self.outer_flat = self.outer.reshape(n, 36)
-        self.z = np.empty((n, 48, 1))
-        self.body = self.z[:, :12, 0].reshape(n, 2, 6)
-        self.body_columns = self.body[:, 0, :, None]
-        self.body_rows = self.body[:, 0, None, :]
-        self.body_outer = self.z[:, 12:, 0].reshape(n, 6, 6)
+        k = len(sm.ad_table)
+        self.ad_factors = np.empty((2, n * k))
+        self.ad_products = np.empty((n, k))
+        self.ad_products_flat = self.ad_products.reshape(n * k)
+        width = sm.force.shape[2]
+        self.body_source = np.empty(12 * n + 1)
+        self.body_source[-1] = 1.0
+        self.body = self.body_source[: 12 * n].reshape(n, 2, 6)
+        self.z = np.empty((n, width, 1))
+        self.z_flat = self.z.reshape(n * width)
+        self.z_factors = np.empty((2, n * width))
         self.F_body = np.empty((n, 6, 1))
         self.F = np.empty((n, 6, 1))
         self.F_rows = self.F.reshape(n, 6).T
@@ -304,6 +356,17 @@ class _Work:
         self.U = np.empty((n, n))
         self.coriolis: _CoriolisWork | None = None
         """The Coriolis matrix's arrays, made on its first call (:func:`_coriolis_work`)."""
+        # The steps bound to these arrays: the poses; the forces after them; for a state x,
+        # y = x state_map and e^{iθ} = cos θ + i sin θ in place (per joint
+        # (iθ_λ, 1 + iθ_λ, iθ, 1 + iθ) as complex numbers), then the poses and the forces
+        self.pose_steps = _pose_steps(sm, self)
+        self.force_steps = _force_steps(sm, self)
+        self.state_steps = [
+            partial(self.x.dot, sm.state_map, self.y),
+            partial(np.exp, self.turns, self.turns),
+            *self.pose_steps,
+            *self.force_steps,
+        ]
 
 
 class _CoriolisWork:
@@ -391,7 +454,11 @@ def _is_one_state(sm: SmallModel, q: object, qd: object, qdd: object) -> bool:
     return (
         type(q) is type(qd) is type(qdd) is np.ndarray
         and q.shape == qd.shape == qdd.shape == one  # type: ignore[attr-defined]
-        and q.dtype == qd.dtype == qdd.dtype == np.float64  # type: ignore[attr-defined]
+        # (numpy's own float64 dtype object first: an identity costs less than ==)
+        and (
+            q.dtype is qd.dtype is qdd.dtype is _FLOAT64  # type: ignore[attr-defined]
+            or q.dtype == qd.dtype == qdd.dtype == _FLOAT64  # type: ignore[attr-defined]
+        )
     )
 
 
@@ -400,14 +467,15 @@ def _state_forces(
 ) -> bool:
     """Y (``w.Y``, see :func:`_forces`) at the state q, qd, qdd (nq,) and V̇₀ (6,), the poses
     in ``w`` with it; False (and nothing computed) when an entry is not finite."""
-    x = np.concatenate((q, qd, qdd, base_acceleration, _ONE), out=w.x)
+    w.x_q[...] = q
+    w.x_qd[...] = qd
+    w.x_qdd[...] = qdd
+    w.x_base[...] = base_acceleration
+    x = w.x
     if np.count_nonzero(np.isfinite(x, w.finite)) < len(x):
         return False
-    # per joint (iθ_λ, 1 + iθ_λ, iθ, 1 + iθ) as complex numbers, then the rates;
-    # e^{iθ} = cos θ + i sin θ in place
-    x.dot(sm.state_map, w.y)
-    np.exp(w.turns, w.turns)
-    _forces(sm, w)
+    for step in w.state_steps:
+        step()
     return True
 
 
@@ -429,7 +497,9 @@ def joint_forces_small(
     rates[1, n] = np.asarray(base_acceleration, float)[SWAP]
     w = _work(sm)
     np.concatenate([bases.ravel(), rates.ravel()], out=w.y)
-    return (sm.ancestry * _forces(sm, w)).sum(axis=1)
+    for step in w.pose_steps + w.force_steps:
+        step()
+    return (sm.ancestry * w.Y).sum(axis=1)
 
 
 def mass_matrix_one(model: Model, q: object) -> Array | None:
@@ -551,49 +621,56 @@ def _twists_and_inertias(sm: SmallModel, w: _Work) -> tuple[Array, Array]:
 
 
 def _poses_at(sm: SmallModel, w: _Work, q_one: Array) -> None:
-    """The poses of :func:`_poses` in ``w`` at q_one = (q, 1) (nq + 1,): the bases
+    """The poses of :func:`_pose_steps` in ``w`` at q_one = (q, 1) (nq + 1,): the bases
     (cos θ, sin θ, 1, θ) of every joint and its parent from q alone."""
     q_one.dot(sm.position_map, w.y_bases)
     np.exp(w.turns, w.turns)
-    _poses(sm, w)
+    for step in w.pose_steps:
+        step()
 
 
-def _poses(sm: SmallModel, w: _Work) -> Array:
-    """Pᵢ = Ad_{g_{0i}} (m, 6, 6), in the swapped rows, from the bases in ``w.y`` (the first
-    8 m floats, after e^{iθ}: (cos θ, sin θ, 1, θ) of the parent and of the joint); the
-    array is ``w``'s. (``take`` into an ``out`` with mode "wrap": "raise" would buffer it;
-    the indices are in range.)"""
-    # b_k(θ_λ(i)) b_l(θᵢ) (m, 1, 16) and P¹ᵢ = Ad_{g_{λ(λ(i)),i}} from them
-    w.y.take(sm.pair_entries, out=w.bases, mode="wrap")
-    np.multiply(w.parent_bases, w.joint_bases, w.products_flat)
-    np.matmul(w.products, sm.pair, w.first_poses)
+def _pose_steps(sm: SmallModel, w: _Work) -> list[Callable[[], object]]:
+    """The steps, bound to ``w``'s arrays, that write Pᵢ = Ad_{g_{0i}} (m, 6, 6), in the
+    swapped rows, to ``w.poses[-1]`` from the bases in ``w.y`` (the first 8 m floats, after
+    e^{iθ}: (cos θ, sin θ, 1, θ) of the parent and of the joint). (``take`` into an ``out``
+    with mode "wrap": "raise" would buffer it; the indices are in range.)"""
+    steps: list[Callable[[], object]] = [
+        # b_k(θ_λ(i)) b_l(θᵢ) (m, 1, 16) and P¹ᵢ = Ad_{g_{λ(λ(i)),i}} from them
+        partial(w.y.take, sm.pair_entries, None, w.bases, "wrap"),
+        partial(np.multiply, w.parent_bases, w.joint_bases, w.products_flat),
+        partial(np.matmul, w.products, sm.pair, w.first_poses),
+    ]
     # Pᵢ = Ad_{g_{0i}} = P_λ(i) Ad_{g_{λ(i),i}}, by doubling over the ancestry
-    P = w.poses[0]
     for k, ancestor in enumerate(sm.jumps):
-        P.take(ancestor, axis=0, out=w.ancestor_poses[k], mode="wrap")
-        P = np.matmul(w.ancestor_poses[k], P, w.poses[k + 1])
-    return P
+        steps.append(partial(w.poses[k].take, ancestor, 0, w.ancestor_poses[k], "wrap"))
+        steps.append(partial(np.matmul, w.ancestor_poses[k], w.poses[k], w.poses[k + 1]))
+    return steps
 
 
-def _forces(sm: SmallModel, w: _Work) -> Array:
-    """Y (n, n), Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij), from ``w.y``: the bases
-    b = (cos θ, sin θ, 1, θ) of the parent and of the joint (m, 2, 4) and the rates R
-    (2, m, 6) of :class:`SmallModel`, flattened and joined (20 m,); the array is ``w``'s."""
-    _poses(sm, w)
-    # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ (1 for the root); S̃ θ̇ and S̃ θ̈ ((0, Ṽ̇₀) for the root)
-    w.P_flat.take(sm.twist_entries, out=w.S, mode="wrap")
-    np.multiply(w.S, w.rates, w.S_rates)
-    # Ṽ^s = Aᵀ (S̃ θ̇); Ṽ̇^s = Aᵀ (ad_{V^s} S̃ θ̇ + S̃ θ̈) + Ṽ̇₀
-    sm.descent_joints.dot(w.S_rate_joints, w.V)
-    np.matmul(w.V_columns, w.S_rate_rows, w.outer)
-    w.outer_flat.dot(sm.ad_table, w.ad_terms)
-    sm.descent.dot(w.accelerations, w.Vd)
-    # z = [Ṽ; Ṽ̇; vec(Ṽ Ṽᵀ)] with the body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇)
-    np.matmul(w.X_joints, w.P_joints, w.body)
-    np.matmul(w.body_columns, w.body_rows, w.body_outer)
-    # F̃ = force z; F̃^s = P F̃; Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij: F̃^s carried to every
-    # ancestor)
-    np.matmul(sm.force, w.z, w.F_body)
-    np.matmul(w.P_joints, w.F_body, w.F)
-    w.S_joints.dot(w.F_rows, w.Y)
-    return w.Y
+def _force_steps(sm: SmallModel, w: _Work) -> list[Callable[[], object]]:
+    """The steps, bound to ``w``'s arrays, that write Y (n, n), Y_ij = S̃ᵢᵀ F̃^s_j
+    (τᵢ = Σ_j A_ij Y_ij), to ``w.Y`` from the poses and the rates R (2, m, 6) of
+    :class:`SmallModel` in ``w``."""
+    return [
+        # S̃ᵢ = Π Pᵢ ξᵢ, a column of Pᵢ (1 for the root); S̃ θ̇ and S̃ θ̈ ((0, Ṽ̇₀) for the root)
+        partial(w.P_flat.take, sm.twist_entries, None, w.S, "wrap"),
+        partial(np.multiply, w.S, w.rates, w.S_rates),
+        # Ṽ^s = Aᵀ (S̃ θ̇)
+        partial(sm.descent_joints.dot, w.S_rate_joints, w.V),
+        # the ad terms ad_{V^s} S̃ θ̇ from the products of the entries of Ṽ^s and S̃ θ̇ they read
+        partial(w.vectors_flat.take, sm.ad_entries, None, w.ad_factors, "wrap"),
+        partial(np.multiply, w.ad_factors[0], w.ad_factors[1], w.ad_products_flat),
+        partial(w.ad_products.dot, sm.ad_table, w.ad_terms),
+        # Ṽ̇^s = Aᵀ (S̃ θ̈ + ad_{V^s} S̃ θ̇) + Ṽ̇₀
+        partial(sm.descent.dot, w.accelerations, w.Vd),
+        # the body twists Ṽᵀ = Ṽ^sᵀ P (and Ṽ̇), then z = [Ṽ; Ṽ̇; (Ṽ_a Ṽ_b)] as products of
+        # their entries (Ṽ and Ṽ̇ times 1)
+        partial(np.matmul, w.X_joints, w.P_joints, w.body),
+        partial(w.body_source.take, sm.z_entries, None, w.z_factors, "wrap"),
+        partial(np.multiply, w.z_factors[0], w.z_factors[1], w.z_flat),
+        # F̃ = force z; F̃^s = P F̃; Y_ij = S̃ᵢᵀ F̃^s_j (τᵢ = Σ_j A_ij Y_ij: F̃^s carried to
+        # every ancestor)
+        partial(np.matmul, sm.force, w.z, w.F_body),
+        partial(np.matmul, w.P_joints, w.F_body, w.F),
+        partial(w.S_joints.dot, w.F_rows, w.Y),
+    ]
