@@ -15,6 +15,7 @@ from pathlib import Path
 import notes_robots as nr
 import numpy as np
 import pytest
+from measure import relative_error
 from robotdata import loadable_example_robots
 
 import urdfdyn
@@ -53,9 +54,10 @@ def _notes_robots():
 
 
 def _rel(ours, ref) -> float:
+    """relative_error of ours against ref, which must have its shape."""
     ours, ref = np.asarray(ours, dtype=float), np.asarray(ref, dtype=float)
     assert ours.shape == ref.shape, (ours.shape, ref.shape)
-    return float(np.abs(ours - ref).max(initial=0.0) / max(1.0, np.abs(ref).max(initial=0.0)))
+    return relative_error(ours, ref)
 
 
 def _reference(model, q, qd):
@@ -197,7 +199,7 @@ def test_leaf_mimic_merge_equals_row_and_column_merge(panda, monkeypatch):
 
 
 def test_result_independent_of_batch(panda):
-    # Chunks are padded to a multiple of coriolis.WIDTH: a sample's C does not depend on the
+    # Chunks are padded to a multiple of fast.LANES: a sample's C does not depend on the
     # batch around it.
     q, qd, _ = random_states(panda, 13, seed=14)
     whole = lagrangian.coriolis_matrix(panda, q, qd)

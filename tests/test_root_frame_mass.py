@@ -99,7 +99,7 @@ def test_long_chain_takes_it_and_agrees_with_pinocchio(tmp_path, erd_dir):
 
 
 def test_result_independent_of_batch():
-    # Chunks are padded to a multiple of coriolis.WIDTH: a sample's M does not depend on the
+    # Chunks are padded to a multiple of fast.LANES: a sample's M does not depend on the
     # batch around it, to the bit.
     model = urdfdyn.load_string(long_chain_urdf(40, seed=5))
     q = random_states(model, 13, seed=6)[0]

@@ -63,7 +63,7 @@ Arrangement for throughput (as in :mod:`urdfdyn.fast`):
    Fⱼ, Pⱼ, Gⱼ to the memory of the body inertias (dead once the composites are summed);
 3. the pair products as B small (k × 6)(6 × k) and (k × 9)(9 × k) matrix products, which
    leave the result samples-first;
-4. chunks of equal width, a multiple of ``WIDTH`` samples, near ``CHUNK_ROWS // n`` (or fewer,
+4. chunks of equal width, a multiple of ``fast.LANES`` samples, near ``CHUNK_ROWS // n`` (or fewer,
    to keep the working arrays within ``CHUNK_BYTES``), whose
    arrays are kept from chunk to chunk and for the next call in the thread (fresh pages
    cost a fault each).
@@ -85,7 +85,7 @@ from weakref import WeakKeyDictionary
 import numpy as np
 from numpy.typing import NDArray
 
-from .fast import chunk_bounds, cos_sin, rotation_taking_z_to
+from .fast import LANES, chunk_bounds, cos_sin, rotation_taking_z_to
 from .kinematics import ancestry
 from .model import Model
 from .spatial import adjoint, first_moment, pose
@@ -333,11 +333,11 @@ def mass_matrix_chunked(model: Model, q: Array) -> Array:
 
 def _chunk_bounds(N: int, n: int) -> tuple[list[int], int]:
     """The chunks of N samples for n joints: equal, at one working width W, a multiple of
-    WIDTH (θ = θ̇ = 0 beyond the samples: a sample's products then do not depend on where it
+    ``fast.LANES`` (θ = θ̇ = 0 beyond the samples: a sample's products then do not depend on where it
     sits in the batch), near ``CHUNK_ROWS // n`` samples or fewer, to keep the working arrays
     within ``CHUNK_BYTES``."""
     per_chunk = min(CHUNK_ROWS // max(n, 1), CHUNK_BYTES // (8 * _doubles_per_sample(n)))
-    return chunk_bounds(N, max(1, per_chunk), WIDTH)
+    return chunk_bounds(N, max(1, per_chunk), LANES)
 
 
 def _joint_rows(cc: CoriolisConstants, x_q: Array, out: Array, offset: bool = False) -> None:
@@ -379,10 +379,6 @@ def _mass_pairs(cc: CoriolisConstants, work: dict[str, Array], b: int, out: Arra
         M[:, row, first:stop] = 0.0
     return M
 
-
-WIDTH = 8
-"""The working width of a chunk is a multiple of this many samples (OpenBLAS's kernels round
-differently in their tails)."""
 
 _WORKING = threading.local()
 """Per thread, the working arrays of the last call: (constants, width, arrays). Fresh pages

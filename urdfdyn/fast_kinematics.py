@@ -203,9 +203,12 @@ def joint_poses_batch(model: Model, q: Array) -> Array:
     pm, N, n = pose_model(model), q.shape[0], model.n_joints
     out = np.empty((N, n, 4, 4))
     flat = out.reshape(N, n, POSE_ROWS)
-    Y = np.zeros((n, POSE_ROWS, fast.chunk_bounds(N, CHUNK)[1]))
-    Y[:, 15] = 1.0
+    Y: Array | None = None
     for rows, X in _pose_rows_of(model, q, np.arange(n)):
+        if Y is None:
+            # the products' rows, as wide as the chunks' (made once)
+            Y = np.zeros_like(X)
+            Y[:, 15] = 1.0
         times(pm.joint_frame_t, X, Y)
         flat[rows] = Y[..., : rows.stop - rows.start].transpose(2, 0, 1)
     return out
