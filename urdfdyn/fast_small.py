@@ -33,8 +33,8 @@ one gather from one array for both factors) of the entries that are used, not by
 products (a stacked matmul, or a broadcast multiply, costs about three times a multiply of
 contiguous operands); 2-D products by ``ndarray.dot``, which costs less per call than the
 matmul ufunc; every step writes into arrays made once per thread and model, and is bound to
-its views once, as a ``functools.partial`` (:class:`_Work`): a call costs less so than the
-attribute look-ups it replaces (the Panda's τ 1.2 times as fast).
+its views once, as a ``functools.partial`` (:class:`_Work`): a call through one costs less
+than the attribute look-ups it replaces (the Panda's τ 1.2 times as fast).
 """
 
 from __future__ import annotations
@@ -293,7 +293,7 @@ class _Work:
         self.y_bases = self.y[: 8 * m]
         self.turns = self.y.view(np.complex128)[0 : 4 * m : 2]
         self.rates = self.y[8 * m :].reshape(2, m, 6)
-        # _poses: the gathered bases (2, 16 m), their products (m, 1, 16), P¹ (m, 6, 6) and
+        # _pose_steps: the gathered bases (2, 16 m), their products (m, 1, 16), P¹ (m, 6, 6) and
         # per jump the ancestors' poses and the product
         self.bases = np.empty((2, 16 * m))
         self.parent_bases, self.joint_bases = self.bases
@@ -305,7 +305,7 @@ class _Work:
         P = self.poses[-1]
         self.P_flat = P.reshape(36 * m)
         self.P_joints = P[:n]
-        # _forces: S̃ twice (2, m, 6); the rows ``vectors`` (2 m + 3 n, 6): S̃ θ̇, S̃ θ̈ (the
+        # _force_steps: S̃ twice (2, m, 6); the rows ``vectors`` (2 m + 3 n, 6): S̃ θ̇, S̃ θ̈ (the
         # root's: 0, Ṽ̇₀), the ad terms, Ṽ^s, Ṽ̇^s, so that S̃ ∘ R writes the first 2 m, the
         # rows summed for Ṽ̇^s are one block, and the ad terms' factors are one gather; its
         # gathered factors (2, k n) and products (n, k); z = [Ṽ; Ṽ̇; (Ṽ_a Ṽ_b)] (n, 12 + k', 1)
@@ -442,7 +442,7 @@ def inverse_dynamics_one(
     if not _is_one_state(sm, q, qd, qdd):
         return None
     w = _work(sm)
-    if not _state_forces(sm, w, q, qd, qdd, base_acceleration):  # type: ignore[arg-type]
+    if not _state_forces(w, q, qd, qdd, base_acceleration):  # type: ignore[arg-type]
         return None
     # τ_q = Σ_ij A_ij S_ik Y_ij
     return w.Y_flat.dot(sm.coordinate_ancestry)
@@ -462,11 +462,9 @@ def _is_one_state(sm: SmallModel, q: object, qd: object, qdd: object) -> bool:
     )
 
 
-def _state_forces(
-    sm: SmallModel, w: _Work, q: Array, qd: Array, qdd: Array, base_acceleration: Array
-) -> bool:
-    """Y (``w.Y``, see :func:`_forces`) at the state q, qd, qdd (nq,) and V̇₀ (6,), the poses
-    in ``w`` with it; False (and nothing computed) when an entry is not finite."""
+def _state_forces(w: _Work, q: Array, qd: Array, qdd: Array, base_acceleration: Array) -> bool:
+    """Y (``w.Y``, see :func:`_force_steps`) at the state q, qd, qdd (nq,) and V̇₀ (6,), the
+    poses in ``w`` with it; False (and nothing computed) when an entry is not finite."""
     w.x_q[...] = q
     w.x_qd[...] = qd
     w.x_qdd[...] = qdd
@@ -530,7 +528,7 @@ def bias_and_mass_matrix_one(
     if not _is_one_state(sm, q, qd, qd):
         return None
     w = _work(sm)
-    if not _state_forces(sm, w, q, qd, w.no_acceleration, base_acceleration):  # type: ignore[arg-type]
+    if not _state_forces(w, q, qd, w.no_acceleration, base_acceleration):  # type: ignore[arg-type]
         return None
     return w.Y_flat.dot(sm.coordinate_ancestry), _mass_matrix(sm, w)
 
