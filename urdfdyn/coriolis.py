@@ -78,6 +78,7 @@ two, and is faster on short branches; this is the path of long chains
 from __future__ import annotations
 
 import threading
+from collections.abc import Iterator
 from dataclasses import dataclass
 from itertools import pairwise
 from weakref import WeakKeyDictionary
@@ -255,28 +256,20 @@ def constants(model: Model) -> CoriolisConstants:
 def coriolis_matrix_chunked(model: Model, q: Array, qd: Array) -> Array:
     """C (N, nq, nq) for q, qd (N, nq), chunk by chunk; C_q = Sᵀ C_θ S with S the coupling
     :attr:`~urdfdyn.model.Model.coordinate_matrix`."""
-    N, n, nq = q.shape[0], model.n_joints, model.nq
     cc = constants(model)
-    C = np.empty((N, nq, nq))
-    bounds, W = _chunk_bounds(N, n)
-    work = _take_working_arrays(cc, W)
-    try:
-        theta, theta_d = work["theta"], work["theta_d"]
-        for start, stop in pairwise(bounds):
-            rows = slice(start, stop)
-            b = stop - start
-            _joint_rows(cc, q[rows], theta, offset=True)
-            _joint_rows(cc, qd[rows], theta_d)
-            _chunk(cc, theta, theta_d, work)
-            if cc.mimic and not cc.leaf_mimic:
-                C_theta = _pairs(cc, work, b, cc.lower_runs, cc.unrelated_runs, work["C"][:b])
-                _to_coordinates(cc, C_theta, C[rows])
-            elif cc.mimic:
-                _leaf_mimic_pairs(cc, work, b, C[rows])
-            else:
-                _pairs(cc, work, b, cc.lower_runs, cc.unrelated_runs, C[rows])
-    finally:
-        _keep_working_arrays(cc, W, work)
+    C = np.empty((q.shape[0], model.nq, model.nq))
+    for rows, work in _chunks(cc, q.shape[0]):
+        b = rows.stop - rows.start
+        _joint_rows(cc, q[rows], work["theta"], offset=True)
+        _joint_rows(cc, qd[rows], work["theta_d"])
+        _chunk(cc, work["theta"], work["theta_d"], work)
+        if cc.mimic and not cc.leaf_mimic:
+            C_theta = _pairs(cc, work, b, cc.lower_runs, cc.unrelated_runs, work["C"][:b])
+            _to_coordinates(cc, C_theta, C[rows])
+        elif cc.mimic:
+            _leaf_mimic_pairs(cc, work, b, C[rows])
+        else:
+            _pairs(cc, work, b, cc.lower_runs, cc.unrelated_runs, C[rows])
     return C
 
 
@@ -310,25 +303,30 @@ def mass_matrix_chunked(model: Model, q: Array) -> Array:
     samples first: a 6-vector dot product per pair and no transposing copy, where
     :mod:`urdfdyn.fast_crba` carries a column through every joint between the two, so this
     is the faster one on long chains (:func:`root_frame_mass_matrix_pays`)."""
-    N, n, nq = q.shape[0], model.n_joints, model.nq
     cc = constants(model)
-    M = np.empty((N, nq, nq))
-    bounds, W = _chunk_bounds(N, n)
+    M = np.empty((q.shape[0], model.nq, model.nq))
+    for rows, work in _chunks(cc, q.shape[0]):
+        b = rows.stop - rows.start
+        _joint_rows(cc, q[rows], work["theta"], offset=True)
+        _mass_chunk(cc, work["theta"], work)
+        if not cc.mimic:
+            _mass_pairs(cc, work, b, M[rows])
+            continue
+        _to_coordinates(cc, _mass_pairs(cc, work, b, work["C"][:b]), M[rows])
+    return M
+
+
+def _chunks(cc: CoriolisConstants, N: int) -> Iterator[tuple[slice, dict[str, Array]]]:
+    """(rows, working arrays) for each chunk of N samples (:func:`_chunk_bounds`): the arrays
+    taken for the call and kept for the next one in the thread after the last chunk (or an
+    error)."""
+    bounds, W = _chunk_bounds(N, len(cc.parent))
     work = _take_working_arrays(cc, W)
     try:
-        theta = work["theta"]
         for start, stop in pairwise(bounds):
-            rows = slice(start, stop)
-            b = stop - start
-            _joint_rows(cc, q[rows], theta, offset=True)
-            _mass_chunk(cc, theta, work)
-            if not cc.mimic:
-                _mass_pairs(cc, work, b, M[rows])
-                continue
-            _to_coordinates(cc, _mass_pairs(cc, work, b, work["C"][:b]), M[rows])
+            yield slice(start, stop), work
     finally:
         _keep_working_arrays(cc, W, work)
-    return M
 
 
 def _chunk_bounds(N: int, n: int) -> tuple[list[int], int]:
