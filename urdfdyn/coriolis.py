@@ -48,7 +48,7 @@ Arrangement for throughput (as in :mod:`urdfdyn.fast`):
 
 1. joint frames turned so that every axis is z: the joint motion turns two columns of the
    root rotation in the pose recursion (cos θ, sin θ from tan(θ/2), :func:`fast.cos_sin`:
-   numpy vectorizes tan, not cos and sin), the only step that runs joint by joint besides
+   one transcendental instead of two), the only step that runs joint by joint besides
    the sums over parents; the constant parts R_H, p_H and R J'_com, R c' are one matrix
    product per joint; the sums over the ancestors (body twists) and over the subtrees
    (composites) are one product per component with a constant 0/1 matrix (in-place sums

@@ -13,8 +13,8 @@ Same equations as :func:`urdfdyn.dynamics.joint_forces`, four changes of arrange
    (J: (x, y) → (y, −x), a swap of two row ranges times the rows (s, −s)); the bias
    wrench −adᵀ_V M V is a constant (6 × 15) matrix times the products ω_k V_j, stacked over
    V̇ so that Fᵢ = [Cᵢ | Mᵢ] [ωV; V̇ᵢ] is one product; the backward step Adᵀ of every child
-   is one product per joint. cos θ and sin θ come from tan(θ/2) (numpy vectorizes tan, not
-   cos and sin).
+   is one product per joint. cos θ and sin θ come from tan(θ/2): one transcendental instead
+   of two (:func:`cos_sin`).
 4. **Chunks.** Samples are processed in chunks of at most ``CHUNK`` (N split into equal
    chunks at one width, :func:`chunk_bounds`, which the other chunked paths use too) so that
    the working set stays in cache and memory stays flat whatever N is.
@@ -465,7 +465,8 @@ def covering(mask: NDArray[np.bool_]) -> tuple[int, int]:
 def cos_sin(theta: Array, c: Array, s: Array) -> None:
     """c, s = cos θ, sin θ (arrays of theta's shape, written in place) from t = tan(θ/2), one
     transcendental instead of two: w = 2 / (1 + t²), sin θ = t w, cos θ = w − 1 (t and w in
-    place in s and c).
+    place in s and c). (numpy's float64 tan, sin and cos are scalar libm calls here: measured
+    on 2026-12-20, 21–25, 15–17 and 17–24 ns per element; sin and cos together 32–39.)
 
     >>> c, s = np.empty(2), np.empty(2)
     >>> cos_sin(np.array([0.0, np.pi / 2]), c, s)

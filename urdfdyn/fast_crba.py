@@ -693,8 +693,7 @@ def _joint_mass_matrix(
     # joint (rows lo..hi−1, contiguous per component); a sliding leaf's z = (d, d², 0, 0, 1).
     trig = trig_rows.reshape(5, n, B)
     lo, hi = K.turned
-    # cos θ, sin θ from t = tan(θ/2) (fast.cos_sin: numpy's float64 tan is vectorized, its
-    # cos and sin are not).
+    # cos θ, sin θ from t = tan(θ/2) (fast.cos_sin: one transcendental instead of two).
     c, s, s_s, c_s = trig[0, lo:hi], trig[1, lo:hi], trig[2, lo:hi], trig[3, lo:hi]
     fast.cos_sin(theta[lo:hi], c, s)
     # sin² θ and cos θ sin θ for the rotational inertias.
