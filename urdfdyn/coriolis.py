@@ -63,10 +63,9 @@ Arrangement for throughput (as in :mod:`urdfdyn.fast`):
    Fⱼ, Pⱼ, Gⱼ to the memory of the body inertias (dead once the composites are summed);
 3. the pair products as B small (k × 6)(6 × k) and (k × 9)(9 × k) matrix products, which
    leave the result samples-first;
-4. chunks of equal width, a multiple of ``fast.LANES`` samples, near ``CHUNK_ROWS // n`` (or fewer,
-   to keep the working arrays within ``CHUNK_BYTES``), whose
-   arrays are kept from chunk to chunk and for the next call in the thread (fresh pages
-   cost a fault each).
+4. chunks of equal width, a multiple of ``fast.LANES`` samples, near ``CHUNK_ROWS // n`` (or
+   fewer, to keep the working arrays within ``CHUNK_BYTES``), whose arrays are kept from
+   chunk to chunk and for the next call in the thread (fresh pages cost a fault each).
 
 The same terms without the velocity give the mass matrix, M_ij = Sᵢ · Pⱼ for i carrying j
 (:func:`mass_matrix_chunked`): one 6-vector dot product per pair, the result samples-first.
@@ -331,9 +330,9 @@ def _chunks(cc: CoriolisConstants, N: int) -> Iterator[tuple[slice, dict[str, Ar
 
 def _chunk_bounds(N: int, n: int) -> tuple[list[int], int]:
     """The chunks of N samples for n joints: equal, at one working width W, a multiple of
-    ``fast.LANES`` (θ = θ̇ = 0 beyond the samples: a sample's products then do not depend on where it
-    sits in the batch), near ``CHUNK_ROWS // n`` samples or fewer, to keep the working arrays
-    within ``CHUNK_BYTES``."""
+    ``fast.LANES`` (θ = θ̇ = 0 beyond the samples: a sample's products then do not depend on
+    where it sits in the batch), near ``CHUNK_ROWS // n`` samples or fewer, to keep the
+    working arrays within ``CHUNK_BYTES``."""
     per_chunk = min(CHUNK_ROWS // max(n, 1), CHUNK_BYTES // (8 * _doubles_per_sample(n)))
     return chunk_bounds(N, max(1, per_chunk), LANES)
 
